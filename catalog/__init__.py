@@ -1,0 +1,1 @@
+"""radarflow.catalog: the store (zarr experiments, ledger, results) and raw formats."""

@@ -1,0 +1,1 @@
+"""radarflow.cli: the Typer command line."""

@@ -1,0 +1,1 @@
+"""radarflow.flows: Prefect flows wiring the catalog to the ops."""
