@@ -99,3 +99,21 @@ class Reader(Protocol):
 
     def read(self, part: Part, start: int, stop: int) -> np.ndarray:
         """Frames ``[start, stop)`` of ``part`` as complex64 in SPEC section 1 form."""
+
+
+@dataclass(frozen=True)
+class ChirpParams:
+    """FMCW chirp/profile parameters shared by the TI and MulDar writers (SI units).
+
+    ``start_freq_hz`` is one value or one per tx_config.  Writers take IQ arrays
+    in ADC counts (complex, already scaled to the int16 full scale the caller
+    wants) and round/clip them to int16; readers return counts as complex64.
+    """
+
+    start_freq_hz: float | tuple[float, ...]
+    slope_hz_per_s: float
+    sample_rate_hz: float
+    adc_start_s: float
+    idle_s: float
+    ramp_end_s: float
+    frame_period_s: float = 0.1
