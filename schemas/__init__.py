@@ -8,8 +8,8 @@ package imports nothing else of radarflow's.
 from __future__ import annotations
 
 from radarflow.schemas.conventions import (
-    C,
     RADAR_MODELS,
+    C,
     ElementTable,
     element_table,
 )

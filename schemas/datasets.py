@@ -53,17 +53,17 @@ class DatasetSchema:
 
 
 _COMMON_COORDS = {
-    "radar": Var(("radar",), "UO", "1", "radar name"),
+    "radar": Var(("radar",), "UOT", "1", "radar name"),
     "pose": Var(("pose",), "i", "1", "pose index"),
     "orientation": Var(("orientation",), "f", "degree", "rotation about the reference point, added to yaw"),
-    "trial": Var(("trial",), "UO", "1", "trial name"),
-    "xy": Var(("xy",), "UO", "1", "planar component"),
+    "trial": Var(("trial",), "UOT", "1", "trial name"),
+    "xy": Var(("xy",), "UOT", "1", "planar component"),
 }
 _COMMON_VARS = {
     "captured": Var(CELL_DIMS, "b", "1", "capture cell holds ingested data"),
     "pose_xy": Var(("radar", "pose", "xy"), "f", "m", "radar reference point, global frame"),
     "pose_yaw_deg": Var(("radar", "pose"), "f", "degree", "boresight heading, CCW from global +x"),
-    "radar_model": Var(("radar",), "UO", "1", "radar model"),
+    "radar_model": Var(("radar",), "UOT", "1", "radar model"),
 }
 
 FMCW = DatasetSchema(

@@ -53,7 +53,7 @@ class Pose(_Strict):
 
 
 class Radar(_Strict):
-    name: str
+    name: str = Field(pattern=RADAR_RE.pattern)
     model: str
     poses: list[Pose] = Field(min_length=1, max_length=MAX_POSES)
 
@@ -62,7 +62,7 @@ class Capture(_Strict):
     radar: str | None = None
     pose: int | None = Field(default=None, ge=0)
     orientation_deg: float | None = Field(default=None, ge=-360.0, le=360.0)
-    trial: str | None = None
+    trial: str | None = Field(default=None, pattern=TRIAL_RE.pattern)
     background: bool = False
     format: Format
     path: str
@@ -87,7 +87,7 @@ class Truth(_Strict):
 
 
 class Manifest(_Strict):
-    experiment: str
+    experiment: str = Field(pattern=EXPERIMENT_RE.pattern)
     kind: Literal["fmcw", "uwb"]
     description: str = ""
     radars: list[Radar] = Field(default_factory=list)
@@ -135,13 +135,9 @@ def _inside(base: Path, rel: str) -> bool:
 def check_semantics(m: Manifest, base: Path | None = None) -> list[str]:
     """Cross-field rules of SPEC section 2; returns every violation."""
     errs: list[str] = []
-    if not EXPERIMENT_RE.match(m.experiment):
-        errs.append(f"experiment: {m.experiment!r} must match [a-z0-9][a-z0-9_-]{{0,63}}")
     names: dict[str, int] = {}
     models = FMCW_MODELS if m.kind == "fmcw" else UWB_MODELS
     for i, r in enumerate(m.radars):
-        if not RADAR_RE.match(r.name):
-            errs.append(f"radars[{i}].name: {r.name!r} must match [a-z0-9_-]+")
         if r.name in names:
             errs.append(f"radars[{i}].name: {r.name!r} repeats radars[{names[r.name]}]")
         names.setdefault(r.name, i)
@@ -179,8 +175,6 @@ def _check_capture(m, i, c: Capture, names, cells, base) -> list[str]:
         return errs
     if c.trial is None:
         errs.append(f"{where}.trial: required")
-    elif not TRIAL_RE.match(c.trial):
-        errs.append(f"{where}.trial: {c.trial!r} must match [a-z0-9][a-z0-9_-]*")
     if c.pose is None:
         errs.append(f"{where}.pose: required")
     radars = [r.name for r in m.radars] if c.format == "muldar" and c.radar is None else [c.radar]

@@ -59,6 +59,7 @@ class FmcwPart:
     pose: dict[str, float] | None = None  # pose the files hold ({x, y, yaw_deg}); the manifest's wins
     extra_attrs: dict[str, Any] = field(default_factory=dict)
     stats: dict[str, int] = field(default_factory=dict)  # e.g. {"dropped_packets": 3}
+    cell: tuple | None = None  # (pose, orientation_deg, trial) for formats that hold whole experiments
 
 
 @dataclass
@@ -76,6 +77,7 @@ class UwbPart:
     frame_valid: np.ndarray  # (slow_time,) bool
     extra_attrs: dict[str, Any] = field(default_factory=dict)
     stats: dict[str, int] = field(default_factory=dict)
+    cell: tuple | None = None  # (pose, orientation_deg, trial) for formats that hold whole experiments
 
 
 Part = FmcwPart | UwbPart

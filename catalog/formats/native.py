@@ -1,0 +1,172 @@
+"""``format: native``: an experiment exported by ``radarflow export`` (zarr directory or .zip).
+
+The file carries exactly SPEC section 3's names; a file built by other tools
+with those names imports too.  Every captured cell becomes one part, with
+``part.cell = (pose, orientation_deg, trial)``.  Radars, poses, element
+positions and truth come from the file.
+"""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from pathlib import Path
+from typing import ClassVar
+
+import numpy as np
+import xarray as xr
+import zarr
+
+from radarflow.catalog.formats import register
+from radarflow.catalog.formats.base import FmcwPart, FormatError, UwbPart
+from radarflow.schemas.datasets import FMCW, UWB, SchemaError, validate
+from radarflow.schemas.manifest import Pose, Radar
+
+
+def open_native(path: Path) -> xr.Dataset:
+    """Open an exported experiment lazily; raise :class:`FormatError` naming the file."""
+    if not path.exists():
+        raise FormatError(f"native file {str(path)!r} does not exist; give the exported .zarr folder or .zip")
+    try:
+        if path.suffix == ".zip":
+            store = zarr.storage.ZipStore(path, mode="r")
+            return xr.open_zarr(store, consolidated=False, chunks={}, zarr_format=3)
+        return xr.open_zarr(path, consolidated=False, chunks={}, zarr_format=3)
+    except (OSError, ValueError, KeyError, zipfile.BadZipFile, zarr.errors.BaseZarrError) as e:
+        msg = str(e).splitlines()[0] if str(e) else type(e).__name__
+        raise FormatError(f"native file {path.name!r} is not a zarr v3 experiment ({msg}); export it with 'radarflow export'") from None
+
+
+@register
+class NativeReader:
+    format: ClassVar[str] = "native"
+
+    def __init__(self, capture, base_dir: Path, radars=None):
+        self.path = Path(base_dir) / capture.path
+        self.ds = open_native(self.path)
+        self.kind = self.ds.attrs.get("kind")
+
+    def sources(self) -> list[Path]:
+        if self.path.is_dir():
+            return sorted(p for p in self.path.rglob("*") if p.is_file())
+        return [self.path]
+
+    def schema(self):
+        return FMCW if self.kind == "fmcw" else UWB
+
+    def radars(self) -> list[Radar]:
+        ds = self.ds
+        out = []
+        for i, name in enumerate(ds["radar"].values.tolist()):
+            xy = np.asarray(ds["pose_xy"].values[i], float)
+            yaw = np.asarray(ds["pose_yaw_deg"].values[i], float)
+            poses = [Pose(x=float(a), y=float(b), yaw_deg=float(c)) for (a, b), c in zip(xy, yaw)]
+            out.append(Radar(name=str(name), model=str(ds["radar_model"].values[i]), poses=poses))
+        return out
+
+    def truth(self) -> list:
+        try:
+            return json.loads(self.ds.attrs.get("truth", "[]"))
+        except ValueError:
+            raise FormatError(f"native file {self.path.name!r}: attr 'truth' is not JSON; fix or remove it") from None
+
+    def probe(self) -> list:
+        ds = self.ds
+        if self.kind not in ("fmcw", "uwb"):
+            raise FormatError(f"native file {self.path.name!r}: attr 'kind' is {self.kind!r}; expected 'fmcw' or 'uwb'")
+        try:
+            validate(ds, self.schema(), check_values=False)
+        except SchemaError as e:
+            raise FormatError(f"native file {self.path.name!r}: {e}") from None
+        self._check_small_values()
+        captured = np.asarray(ds["captured"].values)
+        parts = []
+        for r, p, o, t in zip(*np.nonzero(captured)):
+            parts.append(self._part(int(r), int(p), int(o), int(t)))
+        if not parts:
+            raise FormatError(f"native file {self.path.name!r} holds no captured cell; nothing to import")
+        self._check_iq_finite(parts)
+        return parts
+
+    def _check_small_values(self) -> None:
+        for name, var in self.schema().data_vars.items():
+            if name == "iq" or var.kind not in ("f", "c") or name == "frame_time_s":
+                continue
+            vals = np.asarray(self.ds[name].values)
+            if not np.isfinite(vals).all():
+                raise FormatError(f"native file {self.path.name!r}: variable {name!r} holds NaN/inf; fix the file")
+
+    def _check_iq_finite(self, parts) -> None:
+        # A full pass over the data before anything is written: a bad file writes nothing.
+        for part in parts:
+            r, p, o, t = part._index
+            for start in range(0, self._n_frames(), 256):
+                block = self.read(part, start, min(start + 256, self._n_frames()))
+                valid = part.frame_valid[start : start + block.shape[1 if self.kind == "fmcw" else 0]]
+                blk = block[:, valid] if self.kind == "fmcw" else block[valid]
+                if not np.isfinite(blk).all():
+                    raise FormatError(
+                        f"native file {self.path.name!r}: iq holds NaN/inf in valid frames of cell "
+                        f"(radar={part.radar!r}, pose={p}, orientation={self.ds['orientation'].values[o]}, "
+                        f"trial={part.cell[2]!r}); mark those frames invalid or fix the data"
+                    )
+
+    def _n_frames(self) -> int:
+        return self.ds.sizes["frame" if self.kind == "fmcw" else "slow_time"]
+
+    def _part(self, r: int, p: int, o: int, t: int):
+        ds = self.ds
+        sel = dict(radar=r, pose=p, orientation=o, trial=t)
+        name = str(ds["radar"].values[r])
+        cell = (p, float(ds["orientation"].values[o]), str(ds["trial"].values[t]))
+        valid = np.asarray(ds["frame_valid"][sel].values, bool)
+        if self.kind == "fmcw":
+            times = np.asarray(ds["frame_time_s"][sel].values, float)
+            part = FmcwPart(
+                radar=name,
+                n_frame=ds.sizes["frame"],
+                n_tx_config=ds.sizes["tx_config"],
+                n_chirp=ds.sizes["chirp"],
+                n_rx=ds.sizes["rx"],
+                n_sample=ds.sizes["sample"],
+                start_freq_hz=np.asarray(ds["start_freq_hz"].values[r], float),
+                slope_hz_per_s=float(ds["slope_hz_per_s"].values[r]),
+                sample_rate_hz=float(ds["sample_rate_hz"].values[r]),
+                adc_start_s=float(ds["adc_start_s"].values[r]),
+                idle_s=float(ds["idle_s"].values[r]),
+                ramp_end_s=float(ds["ramp_end_s"].values[r]),
+                tx_weights=np.asarray(ds["tx_weights"].values[r]),
+                tx_config_radar=np.asarray(ds["tx_config_radar"].values, int),
+                frame_valid=valid,
+                frame_time_s=times,
+                beam_azimuth_deg=(np.asarray(ds["beam_azimuth_deg"].values, float) if "beam_azimuth_deg" in ds else None),
+                cell=cell,
+            )
+        else:
+            part = UwbPart(
+                radar=name,
+                n_slow_time=ds.sizes["slow_time"],
+                n_range_bin=ds.sizes["range_bin"],
+                fps_hz=float(ds["fps_hz"].values[r]),
+                range_offset_m=float(ds["range_offset_m"][sel].values),
+                bin_length_m=float(ds["bin_length_m"].values[r]),
+                carrier_hz=float(ds["carrier_hz"].values[r]),
+                frame_counter=np.asarray(ds["frame_counter"][sel].values, np.int64),
+                frame_valid=valid,
+                cell=cell,
+            )
+        part._index = (r, p, o, t)
+        return part
+
+    def static(self) -> dict[str, np.ndarray]:
+        """Element positions as the file has them (radar-local, m)."""
+        if self.kind != "fmcw":
+            return {}
+        return {k: np.asarray(self.ds[k].values) for k in ("rx_pos", "tx_pos", "tx_elevated")}
+
+    def read(self, part, start: int, stop: int) -> np.ndarray:
+        r, p, o, t = part._index
+        iq = self.ds["iq"].data
+        if self.kind == "fmcw":
+            return np.asarray(iq[r, p, o, t, :, start:stop], np.complex64)
+        return np.asarray(iq[r, p, o, t, start:stop, :], np.complex64)

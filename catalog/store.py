@@ -1,0 +1,772 @@
+"""The radarflow store (SPEC section 3): experiments as zarr v3 groups, an ingest ledger, products.
+
+Layout under the store root (local folder or fsspec URL)::
+
+    experiments/<name>/            zarr v3 group: the SPEC section 3 Dataset
+    experiments/<name>/products/<algorithm>/<run_key>/   derived maps (zarr groups)
+    ledger/<name>/layout.json      written once the template is complete
+    ledger/<name>/cells/<cell>.json  one per ingested cell: sources (size, mtime, sha256)
+    locks/<name>.lock              local stores only: one ingest of an experiment at a time
+    results/<table>/sweep_id=.../algorithm=.../part-<run_key>.parquet
+
+Ingest protocol (atomic per capture cell, idempotent):
+
+1. validate the manifest and probe every capture (headers, sizes) - nothing is
+   written if anything is wrong;
+2. write the template (metadata, coordinates and per-radar constants;
+   ``iq`` filled with NaN) and then ``layout.json``;
+3. per cell: chunk-aligned writes of ``iq`` (a cell owns whole chunks), the
+   per-cell variables, the ledger entry, and last ``captured = True``.
+
+A process killed anywhere leaves a store that opens and lists only complete
+cells; a rerun skips cells whose ledger entry matches their sources and
+finishes the rest.  ``overwrite=True`` is the only way to replace data.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import os
+import shutil
+import time
+import zipfile
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+import dask.array as da
+import numpy as np
+import xarray as xr
+import zarr
+
+from radarflow.catalog.formats import reader_for
+from radarflow.catalog.formats.base import FmcwPart, FormatError, UwbPart
+from radarflow.catalog.storage import DEFAULT_STORE, Location
+from radarflow.catalog.version import code_version
+from radarflow.schemas.conventions import element_table
+from radarflow.schemas.datasets import CELL_DIMS, KIND_SCHEMA, SCHEMA_VERSION, stamp_attrs
+from radarflow.schemas.manifest import Manifest, ManifestError, load_manifest
+
+CHUNK_TARGET_BYTES = 32 * 2**20
+LOCK_STALE_S = 6 * 3600
+
+
+class StoreError(ValueError):
+    """A store-level problem (missing experiment, existing data, concurrent ingest)."""
+
+
+@dataclass
+class Cell:
+    """One capture cell to ingest: where it goes and what fills it."""
+
+    index: tuple[int, int, int, int]  # (radar, pose, orientation, trial) positions
+    key: str
+    capture_index: int
+    reader: Any
+    part: FmcwPart | UwbPart
+    sources: list[Path]
+
+
+@dataclass
+class IngestReport:
+    experiment: str
+    written: list[str] = field(default_factory=list)
+    skipped: list[str] = field(default_factory=list)
+    data_version: str = ""
+
+    @property
+    def message(self) -> str:
+        if not self.written:
+            return f"{self.experiment}: nothing to do, all {len(self.skipped)} cell(s) already ingested"
+        return f"{self.experiment}: ingested {len(self.written)} cell(s), {len(self.skipped)} already present"
+
+
+def resolve_store(store: str | os.PathLike | None) -> str:
+    """The store root: ``store`` if given, else ``./radarflow-data`` (the CLI adds ``RADARFLOW_STORE``)."""
+    return os.fspath(store) if store else DEFAULT_STORE
+
+
+def cell_key(radar: str, pose: int, orientation_deg: float, trial: str) -> str:
+    return f"{radar}__p{pose}__o{float(orientation_deg):g}__{trial}"
+
+
+def sha256_file(path: Path, *, block: int = 8 * 2**20) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        while chunk := f.read(block):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def _source_info(path: Path, base: Path, with_hash: bool) -> dict:
+    st = path.stat()
+    info = {"path": os.path.relpath(path, base), "size": st.st_size, "mtime": st.st_mtime}
+    if with_hash:
+        info["sha256"] = sha256_file(path)
+    return info
+
+
+def _digest(obj: Any) -> str:
+    return hashlib.sha256(json.dumps(obj, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def _now() -> str:
+    return datetime.now(timezone.utc).isoformat(timespec="seconds")
+
+
+class Store:
+    """A radarflow store rooted at a local path or fsspec URL.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> s = Store(tempfile.mkdtemp())
+    >>> s.experiments()
+    []
+    """
+
+    def __init__(self, root: str | os.PathLike | None = None):
+        self.loc = Location.parse(resolve_store(root))
+
+    # ------------------------------------------------------------------ catalog
+    def experiments(self) -> list[str]:
+        """Experiments whose template is complete (their ``layout.json`` exists)."""
+        return [n for n in self.loc.listdir("ledger") if self.loc.exists("ledger", n, "layout.json")]
+
+    def has(self, name: str) -> bool:
+        return self.loc.exists("ledger", name, "layout.json")
+
+    def _require(self, name: str) -> None:
+        if not self.has(name):
+            known = ", ".join(self.experiments()) or "none"
+            raise StoreError(f"no experiment {name!r} in store {self.loc.url!r}; experiments: {known}")
+
+    def open(self, name: str) -> xr.Dataset:
+        """The experiment as a lazy, dask-backed Dataset (nothing is computed)."""
+        self._require(name)
+        return xr.open_zarr(
+            self.loc.zarr_store("experiments", name, read_only=True), consolidated=False, chunks={}, zarr_format=3
+        )
+
+    def ledger(self, name: str) -> dict[str, dict]:
+        """Ledger entries of the ingested cells, by cell key."""
+        out = {}
+        for fn in self.loc.listdir("ledger", name, "cells"):
+            if fn.endswith(".json"):
+                out[fn[:-5]] = self.loc.read_json("ledger", name, "cells", fn)
+        return out
+
+    def data_version(self, name: str, cells: list[str] | None = None) -> str:
+        """Hash of the source checksums of ``cells`` (default: every ingested cell)."""
+        led = self.ledger(name)
+        keys = sorted(led if cells is None else cells)
+        missing = [k for k in keys if k not in led]
+        if missing:
+            raise StoreError(f"experiment {name!r} has no ledger entry for cell {missing[0]!r}; ingest it first")
+        return _digest([[k, [s["sha256"] for s in led[k]["sources"]]] for k in keys])
+
+    def show(self, name: str) -> dict:
+        """A JSON-able summary: dims, variables, captured cells, truth, provenance."""
+        ds = self.open(name)
+        cap = np.asarray(ds["captured"].values)
+        cells = []
+        for r, p, o, t in zip(*np.nonzero(cap)):
+            cells.append(
+                {
+                    "radar": str(ds.radar.values[r]),
+                    "pose": int(ds.pose.values[p]),
+                    "orientation_deg": float(ds.orientation.values[o]),
+                    "trial": str(ds.trial.values[t]),
+                }
+            )
+        return {
+            "experiment": name,
+            "schema": ds.attrs.get("schema"),
+            "kind": ds.attrs.get("kind"),
+            "dims": {k: int(v) for k, v in ds.sizes.items()},
+            "variables": sorted(ds.data_vars),
+            "captured": cells,
+            "n_captured": len(cells),
+            "n_cells": int(cap.size),
+            "truth": json.loads(ds.attrs.get("truth", "[]")),
+            "background": json.loads(ds.attrs.get("background_cells", "[]")),
+            "source": json.loads(ds.attrs.get("source", "{}")),
+            "data_version": self.data_version(name) if cells else "",
+        }
+
+    def delete(self, name: str) -> None:
+        self._require(name)
+        with self._lock(name):
+            self.loc.remove("ledger", name, "layout.json")  # unlist first: a crash leaves nothing listed
+            self.loc.remove("experiments", name)
+            self.loc.remove("ledger", name)
+
+    # ------------------------------------------------------------------ ingest
+    def ingest(
+        self,
+        manifest_path: str | os.PathLike,
+        *,
+        overwrite: bool = False,
+        progress: Callable[[str, int, int], None] | None = None,
+        _fault: Callable[[str], None] | None = None,
+    ) -> IngestReport:
+        """Ingest every capture of a manifest (see the module docstring for the protocol).
+
+        ``_fault`` is a test-only hook called at each protocol step (crash tests).
+        """
+        fault = _fault or _env_fault()
+        mpath = Path(manifest_path)
+        manifest = load_manifest(mpath)
+        base = (mpath if mpath.is_dir() else mpath.parent).resolve()
+        plan = _plan(manifest, base, mpath)
+        name = manifest.experiment
+        report = IngestReport(name)
+        with self._lock(name):
+            layout = plan.layout()
+            if self.has(name):
+                old = self.loc.read_json("ledger", name, "layout.json")
+                if overwrite:
+                    self.loc.remove("ledger", name, "layout.json")
+                    self.loc.remove("experiments", name)
+                    self.loc.remove("ledger", name)
+                elif old.get("hash") != layout["hash"]:
+                    raise StoreError(
+                        f"experiment {name!r} already exists in {self.loc.url!r} with a different layout "
+                        f"(dims or cells changed); re-run with --overwrite to replace it, or rename the experiment"
+                    )
+            elif self.loc.exists("experiments", name) or self.loc.exists("ledger", name):
+                # A template that never completed: nothing in it is listed; start it again.
+                self.loc.remove("experiments", name)
+                self.loc.remove("ledger", name)
+            if not self.has(name):
+                plan.write_template(self.loc.zarr_store("experiments", name), fault)
+                fault("template-written")
+                self.loc.write_json(layout, "ledger", name, "layout.json")
+                fault("layout-written")
+            self._ingest_cells(name, plan, report, progress, fault)
+            report.data_version = self.data_version(name) if report.written or report.skipped else ""
+            self._stamp_source(name, mpath, plan, report)
+        return report
+
+    def _ingest_cells(self, name, plan, report, progress, fault) -> None:
+        group = zarr.open_group(self.loc.zarr_store("experiments", name), mode="r+")
+        captured = group["captured"]
+        ledger = self.ledger(name)
+        total = len(plan.cells)
+        for i, cell in enumerate(plan.cells):
+            done = bool(captured[cell.index])
+            entry = ledger.get(cell.key)
+            if done and entry is not None and self._sources_match(entry, cell, plan.base):
+                report.skipped.append(cell.key)
+                continue
+            sources = [_source_info(p, plan.base, with_hash=True) for p in cell.sources]
+            if done and entry is not None:
+                raise StoreError(
+                    f"cell {cell.key!r}: source {sources[0]['path']!r} changed since it was ingested; "
+                    f"re-run with --overwrite to replace the experiment"
+                )
+            if done:  # captured without a ledger entry cannot happen in our protocol; redo it
+                captured[cell.index] = False
+            plan.write_cell(group, cell, fault)
+            fault(f"cell-data:{cell.key}")
+            self.loc.write_json(
+                {"cell": cell.key, "capture_index": cell.capture_index, "sources": sources, "ingested_utc": _now()},
+                "ledger",
+                name,
+                "cells",
+                f"{cell.key}.json",
+            )
+            fault(f"cell-ledger:{cell.key}")
+            captured[cell.index] = True
+            fault(f"cell-captured:{cell.key}")
+            report.written.append(cell.key)
+            if progress:
+                progress(cell.key, i + 1, total)
+
+    @staticmethod
+    def _sources_match(entry: dict, cell: Cell, base: Path) -> bool:
+        have = {s["path"]: s for s in entry.get("sources", [])}
+        for p in cell.sources:
+            info = _source_info(p, base, with_hash=False)
+            old = have.get(info["path"])
+            if old is None or old["size"] != info["size"]:
+                return False
+            if old["mtime"] != info["mtime"] and sha256_file(p) != old["sha256"]:
+                return False
+        return len(have) == len(cell.sources)
+
+    def _stamp_source(self, name: str, mpath: Path, plan, report: IngestReport) -> None:
+        """Record provenance; a re-run that changed nothing leaves the store byte for byte as it was."""
+        group = zarr.open_group(self.loc.zarr_store("experiments", name), mode="r+")
+        led = self.ledger(name)
+        n_sources = len({s["sha256"] for e in led.values() for s in e["sources"]})
+        source = {
+            "manifest": str(mpath.resolve()),
+            "ledger": {"cells": len(led), "sources": n_sources, "data_version": report.data_version},
+            "code_version": code_version(),
+        }
+        new = {"truth": json.dumps(plan.truth), "description": plan.manifest.description}
+        old_source = json.loads(group.attrs.get("source", "{}"))
+        old_source.pop("ingested_utc", None)
+        if not report.written and old_source == source and all(group.attrs.get(k) == v for k, v in new.items()):
+            return
+        group.attrs.update({**new, "source": json.dumps({**source, "ingested_utc": _now()}, sort_keys=True)})
+
+    @contextlib.contextmanager
+    def _lock(self, name: str) -> Iterator[None]:
+        """One writer per experiment on local stores (O_EXCL lock file, stale locks broken).
+
+        Object stores have no atomic create-if-absent here: there two concurrent
+        ingests of the same experiment are not guarded (documented in the README).
+        """
+        if not self.loc.is_local:
+            yield
+            return
+        lockdir = Path(self.loc.path("locks"))
+        lockdir.mkdir(parents=True, exist_ok=True)
+        lock = lockdir / f"{name}.lock"
+        for _ in range(2):
+            try:
+                fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+                break
+            except FileExistsError:
+                if not _lock_is_stale(lock):
+                    owner = lock.read_text().strip() or "?"
+                    raise StoreError(
+                        f"experiment {name!r} is being written by another process (pid {owner}); "
+                        f"wait for it to finish, then re-run"
+                    ) from None
+                lock.unlink(missing_ok=True)
+        else:  # pragma: no cover - lost a race twice
+            raise StoreError(f"could not lock experiment {name!r}; re-run")
+        try:
+            os.write(fd, str(os.getpid()).encode())
+            os.close(fd)
+            yield
+        finally:
+            lock.unlink(missing_ok=True)
+
+    # ------------------------------------------------------------------ export / products
+    def export(self, name: str, out: str | os.PathLike) -> Path:
+        """Write the experiment (data, coords, truth, attrs; no products) as a zarr folder or ``.zip``."""
+        ds = self.open(name)
+        out = Path(out)
+        if out.exists():
+            raise StoreError(f"{str(out)!r} exists; choose a new --out path or delete it first")
+        tmp = out.with_name(f".{out.name}.tmp-{os.getpid()}")
+        ds = ds.drop_encoding()
+        enc = {"iq": {"fill_value": complex(np.nan, np.nan)}}
+        workdir = tmp.with_name(tmp.name + ".d") if out.suffix == ".zip" else tmp
+        try:
+            ds.to_zarr(workdir, mode="w", consolidated=False, zarr_format=3, encoding=enc)
+            if out.suffix == ".zip":
+                _zip_dir(workdir, tmp)
+            os.replace(tmp, out)
+        finally:
+            for p in {tmp, workdir}:
+                if p.is_dir():
+                    shutil.rmtree(p)
+                elif p.exists():
+                    p.unlink()
+        return out
+
+    def write_product(self, name: str, algorithm: str, run_key: str, maps: xr.Dataset, provenance: dict) -> str:
+        """Write derived maps under ``products/<algorithm>/<run_key>`` (replacing an earlier copy)."""
+        self._require(name)
+        ds = maps.copy()
+        ds.attrs.update({k: (json.dumps(v) if isinstance(v, (dict, list)) else v) for k, v in provenance.items()})
+        path = ("experiments", name, "products", algorithm, run_key)
+        ds.to_zarr(self.loc.zarr_store(*path), mode="w", consolidated=False, zarr_format=3)
+        return "/".join(path[2:])
+
+    def open_product(self, name: str, algorithm: str, run_key: str) -> xr.Dataset:
+        path = ("experiments", name, "products", algorithm, run_key)
+        if not self.loc.exists(*path):
+            raise StoreError(f"experiment {name!r} has no product {algorithm}/{run_key}; run the algorithm first")
+        return xr.open_zarr(self.loc.zarr_store(*path, read_only=True), consolidated=False, zarr_format=3)
+
+
+def open_experiment(name: str, store: str | os.PathLike | None = None) -> xr.Dataset:
+    """Open experiment ``name`` of the store at ``store`` as a lazy Dataset."""
+    return Store(store).open(name)
+
+
+def _zip_dir(folder: Path, target: Path) -> None:
+    """Zip a zarr folder the way zarr's ZipStore reads it (stored, paths relative to the root)."""
+    with zipfile.ZipFile(target, "w", compression=zipfile.ZIP_STORED, allowZip64=True) as zf:
+        for p in sorted(folder.rglob("*")):
+            if p.is_file():
+                zf.write(p, p.relative_to(folder).as_posix())
+
+
+def _lock_is_stale(lock: Path) -> bool:
+    try:
+        pid = int(lock.read_text().strip() or "0")
+    except (OSError, ValueError):
+        return time.time() - lock.stat().st_mtime > 5
+    if pid <= 0:
+        return time.time() - lock.stat().st_mtime > 5
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    except PermissionError:
+        return False
+    return time.time() - lock.stat().st_mtime > LOCK_STALE_S
+
+
+def _env_fault() -> Callable[[str], None]:
+    """Test-only fault injection: ``RADARFLOW_FAULT=<step>`` kills the process at that step."""
+    target = os.environ.get("RADARFLOW_FAULT")
+    if not target:
+        return lambda step: None
+
+    def fault(step: str) -> None:
+        if step == target or (target.endswith("*") and step.startswith(target[:-1])):
+            os.kill(os.getpid(), 9)
+
+    return fault
+
+
+# ---------------------------------------------------------------------- planning
+@dataclass
+class _Plan:
+    manifest: Manifest
+    base: Path
+    kind: str
+    radars: list  # manifest Radar objects (from the native file for native captures)
+    orientations: list[float]
+    trials: list[str]
+    cells: list[Cell]
+    static: dict[str, np.ndarray]
+    per_radar: dict[str, np.ndarray]
+    n_frame: int
+    frame_chunk: int
+    truth: list
+    background: list
+
+    def dims(self) -> dict[str, int]:
+        p0 = self.cells[0].part
+        cell_dims = {
+            "radar": len(self.radars),
+            "pose": max(len(r.poses) for r in self.radars),
+            "orientation": len(self.orientations),
+            "trial": len(self.trials),
+        }
+        if self.kind == "fmcw":
+            return cell_dims | {
+                "tx_config": p0.n_tx_config,
+                "frame": self.n_frame,
+                "chirp": p0.n_chirp,
+                "rx": p0.n_rx,
+                "sample": p0.n_sample,
+                "tx": self.static["tx_pos"].shape[1],
+                "xy": 2,
+            }
+        return cell_dims | {"slow_time": self.n_frame, "range_bin": p0.n_range_bin, "xy": 2}
+
+    def layout(self) -> dict:
+        body = {
+            "schema": KIND_SCHEMA[self.kind].name,
+            "schema_version": SCHEMA_VERSION,
+            "dims": self.dims(),
+            "radars": [r.model_dump(mode="json") for r in self.radars],
+            "orientations": self.orientations,
+            "trials": self.trials,
+            "cells": sorted(c.key for c in self.cells),
+            "frame_chunk": self.frame_chunk,
+            "static": {k: _digest(np.asarray(v).tolist()) for k, v in sorted({**self.static, **self.per_radar}.items())},
+        }
+        return {"hash": _digest(body), **body}
+
+    # -- template --------------------------------------------------------------
+    def template(self) -> xr.Dataset:
+        dims = self.dims()
+        schema = KIND_SCHEMA[self.kind]
+        cell_shape = tuple(dims[d] for d in CELL_DIMS)
+        one = (1, 1, 1, 1)
+        fdim = "frame" if self.kind == "fmcw" else "slow_time"
+        data_vars: dict[str, Any] = {}
+        iq_dims = schema.data_vars["iq"].dims
+        iq_shape = tuple(dims[d] for d in iq_dims)
+        iq_chunks = tuple(1 if d in CELL_DIMS else (self.frame_chunk if d == fdim else dims[d]) for d in iq_dims)
+        data_vars["iq"] = (iq_dims, da.full(iq_shape, np.nan + 1j * np.nan, dtype=np.complex64, chunks=iq_chunks))
+        data_vars["captured"] = (CELL_DIMS, da.zeros(cell_shape, dtype=bool, chunks=one))
+        framed = (*cell_shape, self.n_frame)
+        fchunks = (*one, self.n_frame)
+        data_vars["frame_valid"] = ((*CELL_DIMS, fdim), da.zeros(framed, dtype=bool, chunks=fchunks))
+        if self.kind == "fmcw":
+            data_vars["frame_time_s"] = ((*CELL_DIMS, fdim), da.full(framed, np.nan, dtype=np.float64, chunks=fchunks))
+        else:
+            data_vars["frame_counter"] = ((*CELL_DIMS, fdim), da.full(framed, -1, dtype=np.int64, chunks=fchunks))
+            data_vars["range_offset_m"] = (CELL_DIMS, da.full(cell_shape, np.nan, dtype=np.float64, chunks=one))
+        for k, v in {**self.static, **self.per_radar}.items():
+            data_vars[k] = (_STATIC_DIMS[k], v)
+        coords = {
+            "radar": np.array([r.name for r in self.radars], dtype=object),
+            "pose": np.arange(dims["pose"]),
+            "orientation": np.asarray(self.orientations, float),
+            "trial": np.array(self.trials, dtype=object),
+            "xy": np.array(["x", "y"], dtype=object),
+        }
+        if self.kind == "fmcw":
+            coords |= {d: np.arange(dims[d]) for d in ("tx_config", "frame", "chirp", "rx", "sample", "tx")}
+        else:
+            fps = float(self.per_radar["fps_hz"][0])
+            coords |= {"slow_time": np.arange(dims["slow_time"]) / fps, "range_bin": np.arange(dims["range_bin"])}
+        attrs = {
+            "schema": schema.name,
+            "schema_version": SCHEMA_VERSION,
+            "experiment": self.manifest.experiment,
+            "kind": self.kind,
+            "description": self.manifest.description,
+            "truth": json.dumps(self.truth),
+            "background_cells": json.dumps(self.background),
+            "source": json.dumps({"manifest": "(ingest in progress)"}),
+        }
+        ds = xr.Dataset(data_vars, coords=coords, attrs=attrs)
+        return stamp_attrs(ds, schema)
+
+    def write_template(self, zstore, fault) -> None:
+        ds = self.template()
+        enc = {"iq": {"fill_value": complex(np.nan, np.nan)}}
+        for name in ("radar", "trial", "xy", "radar_model", "pose", "orientation"):
+            if name in ds.variables:
+                enc[name] = {"chunks": (ds[name].size,)}
+        ds.to_zarr(zstore, mode="w", compute=False, consolidated=False, zarr_format=3, encoding=enc)
+
+    # -- cells -----------------------------------------------------------------
+    def write_cell(self, group: zarr.Group, cell: Cell, fault) -> None:
+        part = cell.part
+        idx = cell.index
+        iq = group["iq"]
+        n = part.n_frame if self.kind == "fmcw" else part.n_slow_time
+        for start in range(0, n, self.frame_chunk):
+            stop = min(start + self.frame_chunk, n)
+            block = np.asarray(cell.reader.read(part, start, stop), np.complex64)
+            if self.kind == "fmcw":
+                iq[(*idx, slice(None), slice(start, stop))] = block
+            else:
+                iq[(*idx, slice(start, stop))] = block
+            fault(f"cell-block:{cell.key}")
+        if n < self.n_frame:  # a shorter cell: clear what an earlier partial run may have left
+            tail = (*idx, slice(None), slice(n, None)) if self.kind == "fmcw" else (*idx, slice(n, None))
+            iq[tail] = np.complex64(np.nan + 1j * np.nan)
+        valid = np.zeros(self.n_frame, bool)
+        valid[:n] = np.asarray(part.frame_valid, bool)[:n]
+        group["frame_valid"][idx] = valid
+        if self.kind == "fmcw":
+            times = np.full(self.n_frame, np.nan)
+            if part.frame_time_s is not None:
+                times[:n] = np.asarray(part.frame_time_s, float)[:n]
+            group["frame_time_s"][idx] = times
+        else:
+            counter = np.full(self.n_frame, -1, np.int64)
+            counter[:n] = np.asarray(part.frame_counter, np.int64)[:n]
+            group["frame_counter"][idx] = counter
+            group["range_offset_m"][idx] = float(part.range_offset_m)
+
+
+_STATIC_DIMS = {
+    "pose_xy": ("radar", "pose", "xy"),
+    "pose_yaw_deg": ("radar", "pose"),
+    "radar_model": ("radar",),
+    "rx_pos": ("radar", "rx", "xy"),
+    "tx_pos": ("radar", "tx", "xy"),
+    "tx_elevated": ("radar", "tx"),
+    "tx_weights": ("radar", "tx_config", "tx"),
+    "tx_config_radar": ("tx_config",),
+    "start_freq_hz": ("radar", "tx_config"),
+    "slope_hz_per_s": ("radar",),
+    "sample_rate_hz": ("radar",),
+    "adc_start_s": ("radar",),
+    "idle_s": ("radar",),
+    "ramp_end_s": ("radar",),
+    "beam_azimuth_deg": ("tx_config",),
+    "bin_length_m": ("radar",),
+    "carrier_hz": ("radar",),
+    "fps_hz": ("radar",),
+}
+
+
+def _fail(errors: list[str], manifest: Path | str) -> None:
+    if errors:
+        raise ManifestError(errors, manifest)
+
+
+def _plan(m: Manifest, base: Path, mpath: Path) -> _Plan:
+    """Probe every capture and lay the experiment out; raise before anything is written."""
+    errors: list[str] = []
+    probes: list[tuple[int, Any, list]] = []
+    native = [i for i, c in enumerate(m.captures) if c.format == "native"]
+    if native and len(m.captures) > 1:
+        _fail([f"captures[{native[0]}]: a native capture must be the manifest's only capture"], mpath)
+    for i, cap in enumerate(m.captures):
+        try:
+            reader = reader_for(cap.format)(cap, base, m.radars)
+            parts = reader.probe()
+            probes.append((i, reader, parts))
+        except FormatError as e:
+            errors.append(f"captures[{i}] ({cap.path}): {e}")
+        except OSError as e:
+            errors.append(f"captures[{i}] ({cap.path}): cannot read: {e.strerror or e}")
+    _fail(errors, mpath)
+    radars = list(m.radars)
+    truth = [t.model_dump(mode="json", exclude_none=True) for t in m.truth]
+    static_override: dict[str, np.ndarray] = {}
+    if native:
+        reader = probes[0][1]
+        if reader.kind != m.kind:
+            _fail([f"captures[0]: the native file is a {reader.kind!r} experiment but the manifest says kind {m.kind!r}"], mpath)
+        radars = radars or reader.radars()
+        truth = truth or reader.truth()
+        static_override = reader.static()
+    names = [r.name for r in radars]
+    orientations: dict[float, None] = {}
+    trials: dict[str, None] = {}
+    cells: list[Cell] = []
+    background = []
+    for i, reader, parts in probes:
+        cap = m.captures[i]
+        for part in parts:
+            pose, orient, trial = part.cell if part.cell is not None else (cap.pose, float(cap.orientation_deg or 0.0), cap.trial)
+            if part.radar not in names:
+                errors.append(f"captures[{i}]: the files hold radar {part.radar!r}, which the manifest does not list")
+                continue
+            orientations.setdefault(float(orient), None)
+            trials.setdefault(trial, None)
+            cells.append(Cell((names.index(part.radar), pose, 0, 0), cell_key(part.radar, pose, orient, trial), i, reader, part, reader.sources()))
+            if cap.background:
+                background.append({"radar": part.radar, "pose": pose, "orientation_deg": float(orient), "trial": trial})
+    _fail(errors, mpath)
+    olist, tlist = sorted(orientations), list(trials)
+    for c in cells:
+        pose, orient, trial = c.part.cell if c.part.cell is not None else (
+            m.captures[c.capture_index].pose,
+            float(m.captures[c.capture_index].orientation_deg or 0.0),
+            m.captures[c.capture_index].trial,
+        )
+        c.index = (c.index[0], pose, olist.index(float(orient)), tlist.index(trial))
+    keys = [c.key for c in cells]
+    dup = next((k for k in keys if keys.count(k) > 1), None)
+    if dup:
+        _fail([f"cell {dup!r} is filled by more than one capture; give each capture its own pose/orientation/trial"], mpath)
+    per_radar, static = (_fmcw_constants if m.kind == "fmcw" else _uwb_constants)(m, radars, cells, errors)
+    static.update(static_override)
+    _fail(errors, mpath)
+    n_frame = max((c.part.n_frame if m.kind == "fmcw" else c.part.n_slow_time) for c in cells)
+    p0 = cells[0].part
+    frame_bytes = 8 * (p0.n_tx_config * p0.n_chirp * p0.n_rx * p0.n_sample if m.kind == "fmcw" else p0.n_range_bin)
+    frame_chunk = int(max(1, min(n_frame, CHUNK_TARGET_BYTES // frame_bytes)))
+    return _Plan(m, base, m.kind, radars, olist, tlist, cells, static, per_radar, n_frame, frame_chunk, truth, background)
+
+
+def _consistent(errors: list[str], what: str, values: list, names: list[str]) -> Any:
+    first = values[0]
+    for v, n in zip(values[1:], names[1:]):
+        if np.shape(v) != np.shape(first) or not np.allclose(np.asarray(v), np.asarray(first), rtol=1e-9, atol=0):
+            errors.append(f"{n}: {what} {np.asarray(v).tolist()!r} differs from {names[0]}'s {np.asarray(first).tolist()!r}; every capture of one radar must use the same chirp")
+            break
+    return first
+
+
+def _fmcw_constants(m: Manifest, radars, cells: list[Cell], errors: list[str]):
+    """Per-radar chirp constants, element tables and TX weights, checked across captures."""
+    p0 = cells[0].part
+    for c in cells[1:]:
+        for attr in ("n_rx", "n_sample", "n_chirp", "n_tx_config"):
+            if getattr(c.part, attr) != getattr(p0, attr):
+                errors.append(
+                    f"captures[{c.capture_index}]: {attr[2:]} count {getattr(c.part, attr)} differs from "
+                    f"captures[{cells[0].capture_index}]'s {getattr(p0, attr)}; every radar of one experiment "
+                    f"needs the same numbers of rx, samples, chirps and tx configurations"
+                )
+                return {}, {}
+    nr, n_txc = len(radars), p0.n_tx_config
+    tables = []
+    for r in radars:
+        mirror = any(
+            bool(m.captures[c.capture_index].options.get("mirror_azimuth", False)) for c in cells if c.part.radar == r.name
+        )
+        tables.append(element_table(r.model, mirror_azimuth=mirror))
+    n_tx = max(t.n_tx for t in tables)
+    n_pose = max(len(r.poses) for r in radars)
+    out = {
+        "start_freq_hz": np.zeros((nr, n_txc)),
+        "slope_hz_per_s": np.zeros(nr),
+        "sample_rate_hz": np.zeros(nr),
+        "adc_start_s": np.zeros(nr),
+        "idle_s": np.zeros(nr),
+        "ramp_end_s": np.zeros(nr),
+        "tx_weights": np.zeros((nr, n_txc, n_tx), np.complex64),
+    }
+    tx_config_radar = None
+    beams = None
+    for ri, r in enumerate(radars):
+        mine = [c for c in cells if c.part.radar == r.name]
+        if not mine:
+            continue
+        where = [f"captures[{c.capture_index}]" for c in mine]
+        for k in ("slope_hz_per_s", "sample_rate_hz", "adc_start_s", "idle_s", "ramp_end_s"):
+            out[k][ri] = _consistent(errors, k, [getattr(c.part, k) for c in mine], where)
+        out["start_freq_hz"][ri] = _consistent(errors, "start_freq_hz", [np.broadcast_to(c.part.start_freq_hz, (n_txc,)) for c in mine], where)
+        w = _consistent(errors, "tx_weights", [np.asarray(c.part.tx_weights) for c in mine], where)
+        out["tx_weights"][ri, :, : np.shape(w)[1]] = w
+        tcr = [np.asarray(c.part.tx_config_radar, int) for c in mine]
+        tx_config_radar = _consistent(errors, "tx_config_radar", ([tx_config_radar] if tx_config_radar is not None else []) + tcr, ["first capture"] + where)
+        ba = [c.part.beam_azimuth_deg for c in mine if c.part.beam_azimuth_deg is not None]
+        if ba:
+            beams = _consistent(errors, "beam_azimuth_deg", ([beams] if beams is not None else []) + ba, ["first capture"] + where)
+    static = {
+        "pose_xy": np.zeros((nr, n_pose, 2)),
+        "pose_yaw_deg": np.zeros((nr, n_pose)),
+        "radar_model": np.array([r.model for r in radars], dtype=object),
+        "rx_pos": np.stack([t.rx_pos for t in tables]),
+        "tx_pos": np.stack([np.pad(t.tx_pos, ((0, n_tx - t.n_tx), (0, 0))) for t in tables]),
+        "tx_elevated": np.stack([np.pad(t.tx_elevated, (0, n_tx - t.n_tx)) for t in tables]),
+        "tx_config_radar": np.asarray(tx_config_radar, np.int64),
+    }
+    if beams is not None:
+        static["beam_azimuth_deg"] = np.asarray(beams, float)
+    _poses(radars, static)
+    return out, static
+
+
+def _uwb_constants(m: Manifest, radars, cells: list[Cell], errors: list[str]):
+    p0 = cells[0].part
+    for c in cells[1:]:
+        if c.part.n_range_bin != p0.n_range_bin:
+            errors.append(
+                f"captures[{c.capture_index}]: {c.part.n_range_bin} range bins differ from "
+                f"captures[{cells[0].capture_index}]'s {p0.n_range_bin}; one experiment needs one range-bin count"
+            )
+            return {}, {}
+    nr, n_pose = len(radars), max(len(r.poses) for r in radars)
+    out = {"bin_length_m": np.zeros(nr), "carrier_hz": np.zeros(nr), "fps_hz": np.zeros(nr)}
+    for ri, r in enumerate(radars):
+        mine = [c for c in cells if c.part.radar == r.name]
+        where = [f"captures[{c.capture_index}]" for c in mine]
+        for k in out:
+            out[k][ri] = _consistent(errors, k, [getattr(c.part, k) for c in mine], where) if mine else np.nan
+    fps = [f for f in out["fps_hz"] if np.isfinite(f)]
+    if fps and not np.allclose(fps, fps[0]):
+        errors.append(f"radars run at different frame rates {fps!r}; one experiment needs one fps (the slow_time grid)")
+    out["fps_hz"][~np.isfinite(out["fps_hz"])] = fps[0] if fps else np.nan
+    static = {
+        "pose_xy": np.zeros((nr, n_pose, 2)),
+        "pose_yaw_deg": np.zeros((nr, n_pose)),
+        "radar_model": np.array([r.model for r in radars], dtype=object),
+    }
+    _poses(radars, static)
+    return out, static
+
+
+def _poses(radars, static: dict) -> None:
+    for ri, r in enumerate(radars):
+        for pi, p in enumerate(r.poses):
+            static["pose_xy"][ri, pi] = (p.x, p.y)
+            static["pose_yaw_deg"][ri, pi] = p.yaw_deg

@@ -1,0 +1,224 @@
+import json
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import dask
+import numpy as np
+import pytest
+import xarray as xr
+
+from radarflow.catalog.store import Store, StoreError, open_experiment
+from radarflow.schemas.datasets import build_fmcw, validate
+from radarflow.schemas.manifest import ManifestError
+
+sys.path.insert(0, str(Path(__file__).parent))
+from helpers_native import spec_uwb, write_native_experiment  # noqa: E402
+
+
+def _tree_bytes(root: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()} if root.exists() else {}
+
+
+def test_hand_built_native_ingests_and_reads_back(tmp_path, store_root):
+    ds = spec_uwb()
+    m = write_native_experiment(tmp_path / "exp", ds, "hand-uwb")
+    s = Store(store_root)
+    rep = s.ingest(m)
+    assert len(rep.written) == 4
+    got = open_experiment("hand-uwb", store=store_root)
+    validate(got, check_values=True)
+    np.testing.assert_array_equal(got.iq.values, ds.iq.values)  # NaN in the same places, bits equal
+    np.testing.assert_array_equal(got.frame_counter.values, ds.frame_counter.values)
+    info = s.show("hand-uwb")
+    assert info["dims"]["slow_time"] == 40 and info["n_captured"] == 4
+    assert info["truth"][0]["objects"][0]["id"] == "h1"
+
+
+def test_export_ingest_export_round_trip(tmp_path, store_root):
+    ds = build_fmcw(trials=("a", "b"), orientations=(0.0, 90.0), n_frame=6)
+    s = Store(store_root)
+    s.ingest(write_native_experiment(tmp_path / "e1", ds, "rt-one"))
+    for suffix in (".zip", ".zarr"):
+        out = tmp_path / f"export{suffix}"
+        s.export("rt-one", out)
+        name = f"rt-two{suffix[1:]}"
+        s.ingest(write_native_experiment_from(tmp_path / f"e2{suffix[1:]}", out, name))
+        a, b = s.open("rt-one"), s.open(name)
+        assert [k for k in a.variables if not a[k].identical(b[k])] == []
+        np.testing.assert_array_equal(a.iq.values.view(np.uint64), b.iq.values.view(np.uint64))
+        again = tmp_path / f"again{suffix}"
+        s.export(name, again)
+        x1 = _strip(xr.open_zarr(again if suffix == ".zarr" else _zip(again), consolidated=False))
+        x0 = _strip(xr.open_zarr(out if suffix == ".zarr" else _zip(out), consolidated=False))
+        assert x1.identical(x0)
+
+
+def _strip(ds):
+    """Drop what legitimately differs between two exports: the name and the provenance stamps."""
+    ds.attrs = {k: v for k, v in ds.attrs.items() if k not in ("source", "experiment")}
+    return ds
+
+
+def _zip(p):
+    import zarr
+
+    return zarr.storage.ZipStore(p, mode="r")
+
+
+def write_native_experiment_from(folder, native_path, name):
+    import shutil
+
+    import yaml
+
+    folder.mkdir(parents=True)
+    target = folder / native_path.name
+    shutil.copytree(native_path, target) if native_path.is_dir() else shutil.copy(native_path, target)
+    (folder / "experiment.yaml").write_text(
+        yaml.safe_dump({"experiment": name, "kind": "fmcw", "captures": [{"format": "native", "path": target.name}]})
+    )
+    return folder / "experiment.yaml"
+
+
+def test_reingest_does_nothing_and_overwrite_replaces(tmp_path, store_root):
+    m = write_native_experiment(tmp_path / "e", spec_uwb(), "idem")
+    s = Store(store_root)
+    s.ingest(m)
+    before = _tree_bytes(Path(store_root) / "experiments")
+    rep = s.ingest(m)
+    assert rep.written == [] and "nothing to do" in rep.message
+    after = _tree_bytes(Path(store_root) / "experiments")
+    changed = [k for k in before if before[k] != after[k]]
+    assert changed == []  # a re-run that changed nothing rewrites nothing
+    # changed layout -> refuse without --overwrite
+    m2 = write_native_experiment(tmp_path / "e2", spec_uwb(n_slow=50, seed=9), "idem")
+    with pytest.raises(StoreError, match="--overwrite"):
+        s.ingest(m2)
+    rep = s.ingest(m2, overwrite=True)
+    assert len(rep.written) == 4 and s.open("idem").sizes["slow_time"] == 50
+
+
+def test_changed_source_is_detected(tmp_path, store_root):
+    m = write_native_experiment(tmp_path / "e", spec_uwb(), "chg")
+    s = Store(store_root)
+    s.ingest(m)
+    ds2 = spec_uwb(seed=42)
+    ds2.to_zarr(tmp_path / "e" / "data.zarr", mode="w", consolidated=False, zarr_format=3)
+    with pytest.raises(StoreError, match="changed since it was ingested"):
+        s.ingest(m)
+
+
+def test_open_is_lazy(tmp_path, store_root):
+    s = Store(store_root)
+    s.ingest(write_native_experiment(tmp_path / "e", spec_uwb(), "lazy"))
+    calls = []
+
+    def counting_get(dsk, keys, **kw):
+        calls.append(keys)
+        return dask.get(dsk, keys, **kw)
+
+    with dask.config.set(scheduler=counting_get):
+        ds = s.open("lazy")
+        assert ds.iq.chunks is not None
+        sel = ds.sel(pose=1, orientation=0.0, trial="t001")
+        assert calls == []
+        sel.iq.mean().compute()
+    assert calls
+
+
+def test_no_chunk_shared_between_cells(tmp_path, store_root):
+    s = Store(store_root)
+    s.ingest(write_native_experiment(tmp_path / "e", build_fmcw(trials=("a", "b"), n_pose=2, n_frame=7), "chunks"))
+    ds = s.open("chunks")
+    for name in ("iq", "captured", "frame_valid"):
+        chunks = ds[name].encoding["chunks"]
+        assert chunks[:4] == (1, 1, 1, 1), (name, chunks)
+    assert ds.captured.encoding["chunks"] == (1, 1, 1, 1)
+
+
+def test_bad_native_writes_nothing(tmp_path, store_root):
+    ds = spec_uwb()
+    iq = ds.iq.values.copy()
+    iq[0, 0, 0, 0, 3, 2] = np.inf
+    bad = ds.assign(iq=(ds.iq.dims, iq, ds.iq.attrs))
+    m = write_native_experiment(tmp_path / "e", bad, "bad-native")
+    with pytest.raises(ManifestError, match="NaN/inf in valid frames"):
+        Store(store_root).ingest(m)
+    assert not Path(store_root).exists() or _tree_bytes(Path(store_root)) == {}
+
+
+def test_memory_url_store(tmp_path):
+    s = Store("memory://radarflow-test/store")
+    s.ingest(write_native_experiment(tmp_path / "e", spec_uwb(), "mem-exp"))
+    assert s.experiments() == ["mem-exp"]
+    assert s.open("mem-exp").iq.shape == (1, 2, 1, 2, 40, 30)
+    s.delete("mem-exp")
+    assert s.experiments() == []
+
+
+def test_concurrent_ingest_of_same_experiment_is_refused(tmp_path, store_root):
+    m = write_native_experiment(tmp_path / "e", spec_uwb(), "locked")
+    holder = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
+    try:
+        lock = Path(store_root) / "locks" / "locked.lock"
+        lock.parent.mkdir(parents=True)
+        lock.write_text(str(holder.pid))
+        with pytest.raises(StoreError, match=f"being written by another process \\(pid {holder.pid}\\)"):
+            Store(store_root).ingest(m)
+    finally:
+        holder.kill()
+        holder.wait()
+    Store(store_root).ingest(m)  # stale lock of a dead process is broken
+    assert Store(store_root).experiments() == ["locked"]
+
+
+STEPS = ["template-written", "layout-written"] + [
+    f"{step}:uwb__p{p}__o0__{t}" for p in (0, 1) for t in ("t000", "t001") for step in ("cell-block", "cell-data", "cell-ledger", "cell-captured")
+]
+
+
+def _ingest_subprocess(manifest, store, fault=None):
+    env = dict(os.environ)
+    if fault:
+        env["RADARFLOW_FAULT"] = fault
+    code = "import sys; from radarflow.catalog.store import Store; Store(sys.argv[2]).ingest(sys.argv[1])"
+    return subprocess.run([sys.executable, "-c", code, str(manifest), str(store)], env=env, capture_output=True, timeout=120)
+
+
+def _content(store: str, name: str):
+    ds = Store(store).open(name)
+    data = {k: ds[k].values for k in ds.variables}
+    attrs = {k: v for k, v in ds.attrs.items() if k != "source"}
+    src = json.loads(ds.attrs["source"])
+    src.pop("ingested_utc", None)
+    src.pop("manifest", None)
+    return data, attrs, src
+
+
+def test_sigkill_at_every_step_then_rerun_equals_clean(tmp_path):
+    m = write_native_experiment(tmp_path / "e", spec_uwb(), "crashy")
+    clean = str(tmp_path / "clean")
+    assert _ingest_subprocess(m, clean).returncode == 0
+    ref = _content(clean, "crashy")
+    steps = STEPS[::2] + ["cell-captured:uwb__p1__o0__t001"]  # 10+ distinct points
+    assert len(steps) >= 10
+    for i, step in enumerate(steps):
+        store = str(tmp_path / f"s{i}")
+        r = _ingest_subprocess(m, store, fault=step)
+        assert r.returncode == -signal.SIGKILL, (step, r.stderr[-500:])
+        s = Store(store)
+        if s.has("crashy"):
+            ds = s.open("crashy")
+            cap = ds.captured.values
+            led = s.ledger("crashy")
+            assert int(cap.sum()) <= len(led)  # nothing listed as captured without its ledger entry
+            for key_idx in zip(*np.nonzero(cap)):
+                r_, p, o, t = key_idx
+                np.testing.assert_array_equal(ds.iq.values[key_idx], ref[0]["iq"][key_idx])
+        assert _ingest_subprocess(m, store).returncode == 0
+        got = _content(store, "crashy")
+        for k in ref[0]:
+            np.testing.assert_array_equal(got[0][k], ref[0][k], err_msg=f"{step}: {k}")
+        assert got[1] == ref[1] and got[2] == ref[2], step

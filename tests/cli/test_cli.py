@@ -1,0 +1,74 @@
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+from typer.testing import CliRunner
+
+from radarflow.cli.main import app
+
+sys.path.insert(0, str(Path(__file__).parents[1] / "catalog"))
+from helpers_native import spec_uwb, write_native_experiment  # noqa: E402
+
+runner = CliRunner()
+
+
+def test_ingest_list_show_export_delete(tmp_path, store_root):
+    m = write_native_experiment(tmp_path / "e", spec_uwb(), "cli-exp")
+    r = runner.invoke(app, ["ingest", str(m), "--store", store_root, "--json"])
+    assert r.exit_code == 0, r.output
+    assert len(json.loads(r.stdout)["written"]) == 4
+    r = runner.invoke(app, ["ingest", str(m), "--store", store_root])
+    assert r.exit_code == 0 and "nothing to do" in r.stdout
+    r = runner.invoke(app, ["catalog", "list", "--store", store_root, "--json"])
+    assert json.loads(r.stdout) == [{"experiment": "cli-exp", "kind": "uwb", "captured": 4, "cells": 4}]
+    r = runner.invoke(app, ["catalog", "show", "cli-exp", "--store", store_root, "--json"])
+    info = json.loads(r.stdout)
+    assert info["dims"]["range_bin"] == 30 and info["n_captured"] == 4
+    r = runner.invoke(app, ["export", "cli-exp", "--out", str(tmp_path / "x.zip"), "--store", store_root])
+    assert r.exit_code == 0 and (tmp_path / "x.zip").exists()
+    r = runner.invoke(app, ["catalog", "delete", "cli-exp", "--yes", "--store", store_root])
+    assert r.exit_code == 0
+    r = runner.invoke(app, ["catalog", "list", "--store", store_root, "--json"])
+    assert json.loads(r.stdout) == []
+
+
+def test_store_from_environment(tmp_path, monkeypatch):
+    monkeypatch.setenv("RADARFLOW_STORE", str(tmp_path / "envstore"))
+    m = write_native_experiment(tmp_path / "e", spec_uwb(), "env-exp")
+    assert runner.invoke(app, ["ingest", str(m)]).exit_code == 0
+    assert (tmp_path / "envstore" / "experiments" / "env-exp").exists()
+
+
+def test_bad_manifest_exit_2_one_line(tmp_path, store_root):
+    p = tmp_path / "experiment.yaml"
+    p.write_text("experiment: ok\nkind: uwb\nradars: []\ncaptures: [{radar: u, pose: 0, trial: t, format: xethru-datafloat, path: a.dat}]\n")
+    r = runner.invoke(app, ["ingest", str(p), "--store", store_root])
+    assert r.exit_code == 2
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "captures[0].radar: unknown radar 'u'" in lines[0]
+    assert "Traceback" not in r.output
+    assert not Path(store_root).exists()
+
+
+def test_unknown_experiment_exit_2(store_root):
+    r = runner.invoke(app, ["catalog", "show", "nope", "--store", store_root])
+    assert r.exit_code == 2 and "no experiment 'nope'" in r.stderr
+
+
+def test_version_lists_dependencies():
+    r = runner.invoke(app, ["--version"])
+    assert r.exit_code == 0 and "zarr" in r.stdout and "prefect" in r.stdout
+
+
+def test_real_subprocess(tmp_path, store_root):
+    m = write_native_experiment(tmp_path / "e", spec_uwb(), "sub-exp")
+    exe = Path(sys.executable).parent / "radarflow"
+    r = subprocess.run([str(exe), "ingest", str(m), "--store", store_root, "--json"], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    r = subprocess.run([str(exe), "catalog", "show", "sub-exp", "--store", store_root, "--json"], capture_output=True, text=True, timeout=120)
+    assert json.loads(r.stdout)["n_captured"] == 4
+    r = subprocess.run([str(exe), "ingest", str(tmp_path / "missing.yaml"), "--store", store_root], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "cannot read manifest" in r.stderr
+    r = subprocess.run([str(exe), "ingest", str(tmp_path / "missing.yaml"), "--store", store_root, "--debug"], capture_output=True, text=True, timeout=120)
+    assert r.returncode != 0 and "Traceback" in r.stderr
