@@ -1,0 +1,140 @@
+"""SPEC section 4: results tables as hive-partitioned Parquet, queried with DuckDB.
+
+``<store>/results/<table>/sweep_id=<id>/algorithm=<name>/part-<run_key>.parquet``;
+the partition columns are also stored in each file.  A file is written to a
+unique temporary name and renamed, so re-running the same work replaces it
+(never duplicates rows) and concurrent writers of different runs never
+clobber each other.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import re
+from collections.abc import Iterable
+from datetime import datetime, timezone
+from typing import Any
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from radarflow.catalog.storage import Location
+from radarflow.schemas.results import ALGORITHMS, SWEEP_ID_RE, TABLES
+
+RUN_KEY_RE = re.compile(r"^[0-9a-f]{16}$")
+
+
+def part_path(table: str, sweep_id: str, algorithm: str, run_key: str) -> tuple[str, ...]:
+    if table not in TABLES:
+        raise ValueError(f"unknown results table {table!r}; valid: {', '.join(TABLES)}")
+    if not SWEEP_ID_RE.match(sweep_id):
+        raise ValueError(f"sweep_id {sweep_id!r} must match [a-z][a-z0-9_-]*")
+    if algorithm not in ALGORITHMS:
+        raise ValueError(f"algorithm {algorithm!r}; valid: {', '.join(ALGORITHMS)}")
+    if not RUN_KEY_RE.match(run_key):
+        raise ValueError(f"run_key {run_key!r} is not 16 hex digits")
+    return ("results", table, f"sweep_id={sweep_id}", f"algorithm={algorithm}", f"part-{run_key}.parquet")
+
+
+def to_table(table: str, rows: Iterable[dict[str, Any]]) -> pa.Table:
+    """Rows -> a pyarrow Table with exactly the SPEC schema (missing optional values become null)."""
+    schema = TABLES[table]
+    rows = list(rows)
+    now = datetime.now(timezone.utc)
+    cols = {}
+    for f in schema:
+        vals = [r.get(f.name, now if f.name == "created_utc" else None) for r in rows]
+        cols[f.name] = pa.array(vals, type=f.type)
+    return pa.table(cols, schema=schema)
+
+
+def write_part(loc: Location, table: str, rows: list[dict], *, sweep_id: str, algorithm: str, run_key: str) -> str:
+    """Write one run's rows atomically; returns the file's path under the store."""
+    for r in rows:
+        if r.get("run_key") != run_key or r.get("sweep_id") != sweep_id or r.get("algorithm") != algorithm:
+            raise ValueError(f"row {r!r} does not belong to run {run_key} / sweep {sweep_id} / {algorithm}")
+    if table == "metrics":
+        ident = [(r["metric"], r.get("target_id")) for r in rows]
+        dup = next((i for i in ident if ident.count(i) > 1), None)
+        if dup:
+            raise ValueError(f"run {run_key}: metric {dup[0]!r} for target {dup[1]!r} appears twice")
+    buf = io.BytesIO()
+    pq.write_table(to_table(table, rows), buf, compression="zstd")
+    parts = part_path(table, sweep_id, algorithm, run_key)
+    loc.write_bytes(buf.getvalue(), *parts)
+    return "/".join(parts)
+
+
+def has_part(loc: Location, table: str, *, sweep_id: str, algorithm: str, run_key: str) -> bool:
+    return loc.exists(*part_path(table, sweep_id, algorithm, run_key))
+
+
+def connect(loc: Location):
+    """A DuckDB connection with views ``detections`` and ``metrics`` over the store's Parquet files.
+
+    The connection is in-memory; the views read Parquet files only.  Note that
+    DuckDB SQL can itself read and write arbitrary local files (``COPY``,
+    ``read_csv``...): ``results query`` runs with the user's own permissions.
+    """
+    import duckdb
+
+    con = duckdb.connect(":memory:")
+    if not loc.is_local:
+        con.register_filesystem(loc.fs)
+    for table, schema in TABLES.items():
+        files = _parquet_files(loc, table)
+        if files:
+            lst = ", ".join("'" + f.replace("'", "''") + "'" for f in files)
+            con.execute(f"CREATE VIEW {table} AS SELECT * FROM read_parquet([{lst}], hive_partitioning=false, union_by_name=true)")
+        else:
+            empty = schema.empty_table()  # noqa: F841 - referenced by name in the SQL below
+            con.execute(f"CREATE TABLE {table} AS SELECT * FROM empty")
+    return con
+
+
+def _parquet_files(loc: Location, table: str) -> list[str]:
+    base = loc.path("results", table)
+    if not loc.fs.exists(base):
+        return []
+    found = sorted(p for p in loc.fs.find(base) if p.endswith(".parquet") and "/part-" in p and ".tmp-" not in p)
+    if loc.is_local:
+        return found
+    proto = loc.fs.protocol if isinstance(loc.fs.protocol, str) else loc.fs.protocol[0]
+    return [f"{proto}://{p.lstrip('/')}" for p in found]
+
+
+def query(loc: Location, sql: str) -> tuple[list[str], list[tuple]]:
+    con = connect(loc)
+    try:
+        cur = con.execute(sql)
+        cols = [d[0] for d in cur.description] if cur.description else []
+        return cols, cur.fetchall()
+    finally:
+        con.close()
+
+
+def explain(loc: Location, run_key: str) -> dict:
+    """Parameters, code and data versions and the source files behind a run key."""
+    if not RUN_KEY_RE.match(run_key):
+        raise ValueError(f"run_key {run_key!r} is not 16 hex digits")
+    cols, rows = query(
+        loc,
+        f"SELECT experiment, trial, algorithm, variant, sweep_id, params_json, code_version, data_version, "
+        f"min(created_utc) FROM metrics WHERE run_key = '{run_key}' GROUP BY ALL",
+    )
+    if not rows:
+        raise ValueError(f"no metrics row has run_key {run_key!r}; list keys with: radarflow results query \"SELECT DISTINCT run_key FROM metrics\"")
+    exp, trial, alg, variant, sweep, params, code, data, created = rows[0]
+    return {
+        "run_key": run_key,
+        "experiment": exp,
+        "trial": trial,
+        "algorithm": alg,
+        "variant": variant,
+        "sweep_id": sweep,
+        "params": json.loads(params),
+        "code_version": code,
+        "data_version": data,
+        "created_utc": str(created),
+    }

@@ -1,0 +1,56 @@
+"""``radarflow run hydra|mpl|muldar``: one algorithm over one experiment."""
+
+from __future__ import annotations
+
+from enum import Enum
+from typing import Annotated
+
+import typer
+
+from radarflow.cli.common import DebugOpt, JsonOpt, SchedulerOpt, StoreOpt, emit, handle_errors, info, store_root
+
+
+class Algorithm(str, Enum):
+    hydra = "hydra"
+    mpl = "mpl"
+    muldar = "muldar"
+
+
+ParamOpt = Annotated[
+    list[str] | None,
+    typer.Option("--param", "-p", help="key=value, repeatable (e.g. method=exact, preset=reference, cap=6)."),
+]
+
+
+def register(app: typer.Typer) -> None:
+    @app.command("run")
+    @handle_errors
+    def run(
+        algorithm: Annotated[Algorithm, typer.Argument(help="hydra | mpl | muldar")],
+        experiment: Annotated[str, typer.Option("--experiment", "-e", help="Experiment name in the store.")],
+        param: ParamOpt = None,
+        sweep_id: Annotated[str, typer.Option("--sweep-id", help="Results partition ([a-z][a-z0-9_-]*).")] = "adhoc",
+        trial: Annotated[list[str] | None, typer.Option("--trial", help="Only these trials (repeatable).")] = None,
+        scheduler: SchedulerOpt = None,
+        store: StoreOpt = None,
+        json_out: JsonOpt = False,
+        debug: DebugOpt = False,
+    ) -> None:
+        """Run an algorithm on every capture of an experiment: maps to the store, detections + metrics to Parquet.
+
+        `--param method=exact` runs the exact twins (hydra, muldar); `--param preset=reference` selects
+        MULDAR's public-code preset.  Results land under <store>/results/ (query them with `radarflow results`).
+        """
+        from radarflow.flows.engine import run_algorithm
+        from radarflow.flows.runs import parse_params
+        from radarflow.schemas.results import SWEEP_ID_RE
+
+        if not SWEEP_ID_RE.match(sweep_id):
+            raise ValueError(f"--sweep-id {sweep_id!r} must match [a-z][a-z0-9_-]*")
+        root = store_root(store)
+        info(f"running {algorithm.value} on {experiment} ...")
+        out = run_algorithm(root, algorithm.value, experiment, parse_params(param or []), sweep_id=sweep_id,
+                            trials=trial or None, scheduler=scheduler)
+        n_det = sum(o.get("detections", 0) for o in out)
+        human = f"{algorithm.value}: {len(out)} unit(s), {n_det} detection(s), results in {root}/results (sweep_id={sweep_id})"
+        emit(out, json_out, human)

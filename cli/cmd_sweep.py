@@ -1,0 +1,96 @@
+"""``radarflow sweep run|schedule`` and ``radarflow server start``."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from radarflow.cli.common import DebugOpt, JsonOpt, SchedulerOpt, StoreOpt, emit, handle_errors, info, store_root
+
+DEFAULT_API = "http://127.0.0.1:4200/api"
+
+
+def register(app: typer.Typer) -> None:
+    sweep_app = typer.Typer(help="Parameter sweeps on Prefect + Dask, once or on a schedule.", no_args_is_help=True)
+    server_app = typer.Typer(help="A local Prefect server (needed for scheduled sweeps).", no_args_is_help=True)
+    app.add_typer(sweep_app, name="sweep")
+    app.add_typer(server_app, name="server")
+
+    @sweep_app.command("run")
+    @handle_errors
+    def sweep_run(
+        spec: Annotated[Path, typer.Argument(help="Sweep spec YAML (see docs/sweeps.md).")],
+        resume: Annotated[bool, typer.Option("--resume/--no-resume", help="Skip runs whose results exist.")] = True,
+        scheduler: SchedulerOpt = None,
+        store: StoreOpt = None,
+        json_out: JsonOpt = False,
+        debug: DebugOpt = False,
+    ) -> None:
+        """Run a sweep once: one Prefect flow run, tasks on dask.distributed, results to Parquet."""
+        from radarflow.flows.sweeps import run_sweep
+
+        summary = run_sweep(spec, store_root(store), scheduler=scheduler, resume=resume, progress=not json_out)
+        emit(summary, json_out, f"sweep {summary['sweep_id']}: {summary['computed']} computed, {summary['skipped']} skipped, {summary['tasks']} tasks")
+
+    @sweep_app.command("schedule")
+    @handle_errors
+    def sweep_schedule(
+        spec: Annotated[Path, typer.Argument(help="Sweep spec YAML.")],
+        cron: Annotated[str | None, typer.Option("--cron", help="Cron expression, e.g. '0 2 * * *' (nightly at 02:00).")] = None,
+        interval: Annotated[float | None, typer.Option("--interval", help="Run every SECONDS instead of a cron.")] = None,
+        api_url: Annotated[str, typer.Option("--api-url", help="Prefect server API (from `radarflow server start`).")] = os.environ.get("PREFECT_API_URL") or DEFAULT_API,
+        scheduler: SchedulerOpt = None,
+        store: StoreOpt = None,
+        debug: DebugOpt = False,
+    ) -> None:
+        """Serve a sweep on a schedule (blocks; Ctrl-C stops). Needs `radarflow server start` running.
+
+        Without a server, use OS cron instead: `0 2 * * * radarflow sweep run SPEC.yaml --store PATH`.
+        """
+        if (cron is None) == (interval is None):
+            raise ValueError("give exactly one of --cron EXPR or --interval SECONDS")
+        if interval is not None and interval <= 0:
+            raise ValueError(f"--interval {interval!r} must be positive")
+        from radarflow.flows.sweeps import load_spec
+
+        load_spec(spec)
+        _check_server(api_url)
+        os.environ["PREFECT_API_URL"] = api_url
+        from radarflow.flows.engine import serve_sweep
+
+        info(f"serving sweep {spec} on {api_url} ({'cron ' + cron if cron else f'every {interval:g} s'}); Ctrl-C stops")
+        serve_sweep(str(spec), store_root(store), cron=cron, interval=interval, scheduler=scheduler)
+
+    @server_app.command("start")
+    @handle_errors
+    def server_start(
+        host: Annotated[str, typer.Option("--host", help="Bind address (loopback by default).")] = "127.0.0.1",
+        port: Annotated[int, typer.Option("--port")] = 4200,
+        debug: DebugOpt = False,
+    ) -> None:
+        """Run a real local Prefect server (SQLite under PREFECT_HOME) until Ctrl-C."""
+        if host not in ("127.0.0.1", "localhost", "::1"):
+            info(f"warning: binding the Prefect server to {host}; it has no authentication")
+        env = {**os.environ, "PREFECT_SERVER_ANALYTICS_ENABLED": "false"}
+        info(f"Prefect server on http://{host}:{port} (API http://{host}:{port}/api); Ctrl-C stops")
+        cmd = [sys.executable, "-m", "prefect", "server", "start", "--host", host, "--port", str(port), "--no-ui"]
+        try:
+            raise typer.Exit(subprocess.call(cmd, env=env))
+        except KeyboardInterrupt:
+            raise typer.Exit(0) from None
+
+
+def _check_server(api_url: str) -> None:
+    import urllib.error
+    import urllib.request
+
+    try:
+        with urllib.request.urlopen(api_url.rstrip("/") + "/health", timeout=5) as r:  # noqa: S310 - user's own server URL
+            r.read()
+    except (urllib.error.URLError, OSError):
+        raise ValueError(f"no Prefect server answers at {api_url}; start one with `radarflow server start`") from None

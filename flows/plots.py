@@ -1,0 +1,209 @@
+"""PNG pictures: quick-looks of captures, algorithm maps with truth, error CDFs.
+
+Reads from the catalog and results tables, calls ops for the transforms, and
+writes PNG files (matplotlib, Agg backend).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import xarray as xr  # noqa: E402
+
+from radarflow.catalog import results as rs  # noqa: E402
+from radarflow.catalog.store import Store  # noqa: E402
+from radarflow.ops import quicklook as ql  # noqa: E402
+from radarflow.ops.metrics import outline_points  # noqa: E402
+
+
+def _pick(ds: xr.Dataset, radar, pose, orientation, trial) -> dict:
+    """The first captured cell matching the given selectors."""
+    cap = ds["captured"]
+    sel = {k: v for k, v in (("radar", radar), ("pose", pose), ("orientation", orientation), ("trial", trial)) if v is not None}
+    for k, v in sel.items():
+        if v not in ds[k].values.tolist():
+            raise ValueError(f"{k} {v!r} is not in the experiment; valid: {ds[k].values.tolist()}")
+    sub = cap.sel(sel) if sel else cap
+    hits = np.argwhere(np.atleast_1d(sub.values).reshape(tuple(sub.sizes[d] for d in sub.dims) or (1,)))
+    if len(hits) == 0:
+        raise ValueError(f"no captured cell matches {sel or 'the experiment'}; see `radarflow catalog show`")
+    first = dict(zip(sub.dims, hits[0]))
+    return {**sel, **{d: _scalar(sub[d].values[i]) for d, i in first.items()}}
+
+
+def _scalar(v):
+    return v.item() if hasattr(v, "item") else v
+
+
+def plot_capture(store: Store, experiment: str, out: Path, *, radar=None, pose=None, orientation=None, trial=None) -> list[Path]:
+    """Quick-look PNGs of one capture cell."""
+    ds = store.open(experiment)
+    cell = _pick(ds, radar, pose, orientation, trial)
+    c = ds.sel(cell)
+    out.mkdir(parents=True, exist_ok=True)
+    stem = f"{experiment}_{cell['radar']}_p{cell['pose']}_o{cell['orientation']:g}_{cell['trial']}"
+    if ds.attrs["kind"] == "fmcw":
+        return _fmcw_quicklook(c, out, stem)
+    return _uwb_quicklook(c, out, stem)
+
+
+def _fmcw_quicklook(c: xr.Dataset, out: Path, stem: str) -> list[Path]:
+    valid = np.flatnonzero(c.frame_valid.values)
+    if len(valid) == 0:
+        raise ValueError("this capture has no valid frame to plot")
+    frame = c.iq.isel(frame=int(valid[0])).values  # (tx_config, chirp, rx, sample)
+    fs, slope = float(c.sample_rate_hz), float(c.slope_hz_per_s)
+    n = frame.shape[-1]
+    rng = ql.range_axis_m(n, fs, slope)
+    rp = ql.range_fft(frame)  # (tx_config, chirp, rx, range)
+    fig, ax = plt.subplots(1, 3, figsize=(16, 4.5))
+    ax[0].plot(rng, ql.db((np.abs(rp) ** 2).mean(axis=(0, 1, 2))))
+    ax[0].set(xlabel="range (m)", ylabel="power (dB)", title="range profile (mean over tx, chirps, rx)")
+    rd = ql.range_doppler(frame[0])
+    ax[1].imshow(ql.db(rd), aspect="auto", origin="lower", extent=[rng[0], rng[-1], -0.5, 0.5], cmap="viridis")
+    ax[1].set(xlabel="range (m)", ylabel="Doppler (cycles/chirp)", title="range-Doppler (tx_config 0)")
+    lam = ql.wavelength_m(float(c.start_freq_hz.values[0]), slope, float(c.adc_start_s), n, fs)
+    az = np.linspace(-90, 90, 181)
+    ra = ql.range_azimuth(rp.mean(axis=1), c.tx_weights.values, c.tx_pos.values[:, 1], c.rx_pos.values[:, 1], lam, az)
+    ax[2].imshow(ql.db(ra), aspect="auto", origin="lower", extent=[rng[0], rng[-1], az[0], az[-1]], cmap="viridis")
+    ax[2].set(xlabel="range (m)", ylabel="azimuth (deg, + left)", title="range-azimuth (delay-and-sum, all tx_configs)")
+    fig.suptitle(stem)
+    fig.tight_layout()
+    path = out / f"{stem}_quicklook.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return [path]
+
+
+def _uwb_quicklook(c: xr.Dataset, out: Path, stem: str) -> list[Path]:
+    from radarflow.ops.breathing import sigma_profile
+
+    iq = c.iq.load()
+    rng = float(c.range_offset_m) + np.arange(c.sizes["range_bin"]) * float(c.bin_length_m)
+    fps = float(c.fps_hz)
+    sig = sigma_profile(iq, valid=c.frame_valid, fps_hz=fps, bandpass=True).values
+    fig, ax = plt.subplots(1, 2, figsize=(13, 4.5))
+    mag = np.abs(iq.values)
+    ax[0].imshow(mag.T, aspect="auto", origin="lower", extent=[0, iq.sizes["slow_time"] / fps, rng[0], rng[-1]], cmap="magma")
+    ax[0].set(xlabel="slow time (s)", ylabel="range (m)", title="|baseband| (dropped frames blank)")
+    ax[1].plot(rng, sig)
+    ax[1].set(xlabel="range (m)", ylabel="std over slow time", title="breathing-band (0.1-0.8 Hz) variance profile")
+    fig.suptitle(stem)
+    fig.tight_layout()
+    path = out / f"{stem}_quicklook.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return [path]
+
+
+def _products_for(store: Store, experiment: str, algorithm: str, trial: str | None) -> list[tuple[str, xr.Dataset]]:
+    base = ("experiments", experiment, "products", algorithm)
+    found = []
+    for key in store.loc.listdir(*base):
+        try:
+            p = store.open_product(experiment, algorithm, key)
+        except ValueError:
+            continue
+        unit = json.loads(p.attrs.get("unit", "{}"))
+        if trial is None or unit.get("trial") == trial:
+            found.append((key, p))
+    if not found:
+        raise ValueError(f"no {algorithm} products for experiment {experiment!r}" + (f" trial {trial!r}" if trial else "")
+                         + f"; run `radarflow run {algorithm} --experiment {experiment}` first")
+    return found
+
+
+def _draw_truth_and_radars(ax, ds: xr.Dataset, trial: str | None) -> None:
+    for t in json.loads(ds.attrs.get("truth", "[]")):
+        if trial is not None and t["trial"] != trial:
+            continue
+        for o in t["objects"]:
+            pts = outline_points(o)
+            style = {"target": "w", "reflector": "c", "clutter": "0.6"}[o.get("role", "target")]
+            if len(pts) == 1:
+                ax.plot(*pts[0], marker="x" if not o.get("beyond_fov") else "*", color=style, ms=10, mew=2)
+            else:
+                ax.plot(pts[:, 0], pts[:, 1], color=style, lw=2)
+    xy = ds.pose_xy.values.reshape(-1, 2)
+    ax.plot(xy[:, 0], xy[:, 1], "r^", ms=9, label="radar")
+
+
+def plot_product(store: Store, algorithm: str, experiment: str, out: Path, *, trial: str | None = None) -> list[Path]:
+    """Every 2-D map of the algorithm's products in the global frame, with truth and radar positions."""
+    ds = store.open(experiment)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for key, prod in _products_for(store, experiment, algorithm, trial):
+        unit = json.loads(prod.attrs.get("unit", "{}"))
+        maps = [v for v in prod.data_vars if prod[v].ndim == 2]
+        if not maps:
+            continue
+        fig, axes = plt.subplots(1, len(maps), figsize=(5.2 * len(maps), 5), squeeze=False)
+        for ax, name in zip(axes[0], maps):
+            _draw_map(ax, prod[name], ds, unit)
+            _draw_truth_and_radars(ax, ds, unit.get("trial"))
+            ax.set(title=name, xlabel="x (m)", ylabel="y (m)", aspect="equal")
+        fig.suptitle(f"{algorithm} {experiment} {unit.get('trial', '')} {unit.get('radar') or ''} run {key}")
+        fig.tight_layout()
+        path = out / f"{experiment}_{algorithm}_{unit.get('trial', key)}_{key}.png"
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        paths.append(path)
+    return paths
+
+
+def _draw_map(ax, da: xr.DataArray, ds: xr.Dataset, unit: dict) -> None:
+    vals = np.asarray(da.values, float)
+    rdim = next((d for d in da.dims if "range" in d), None)
+    adim = next((d for d in da.dims if "azimuth" in d or "angle" in d), None)
+    if rdim and adim:
+        da = da.transpose(rdim, adim)
+        r = np.asarray(da[rdim].values, float)
+        a = np.deg2rad(np.asarray(da[adim].values, float))
+        ri = ds.radar.values.tolist().index(unit["radar"]) if unit.get("radar") in ds.radar.values.tolist() else 0
+        pi = unit.get("pose") or 0
+        px, py = ds.pose_xy.values[ri, pi]
+        yaw = np.deg2rad(float(ds.pose_yaw_deg.values[ri, pi]) + float(unit.get("orientation_deg") or 0.0))
+        R, A = np.meshgrid(r, a, indexing="ij")
+        ax.pcolormesh(px + R * np.cos(yaw + A), py + R * np.sin(yaw + A), np.asarray(da.values, float), shading="auto", cmap="inferno")
+        return
+    ydim, xdim = da.dims
+    x, y = np.asarray(da[xdim].values, float), np.asarray(da[ydim].values, float)
+    ax.imshow(vals, origin="lower", extent=[x[0], x[-1], y[0], y[-1]], cmap="inferno", aspect="auto")
+
+
+def plot_cdf(store: Store, algorithm: str, out: Path, *, metric: str | None = None, experiment: str | None = None,
+             sweep_id: str | None = None) -> Path:
+    """Empirical CDF of a metric per variant (Hydra Fig. 13d, TTW Fig. 3)."""
+    metric = metric or {"hydra": "localization_error", "mpl": "chamfer", "muldar": "chamfer_sq"}[algorithm]
+    sql = "SELECT variant, value FROM metrics WHERE algorithm = ? AND metric = ? AND isfinite(value)"
+    args = [algorithm, metric]
+    if experiment:
+        sql += " AND experiment = ?"
+        args.append(experiment)
+    if sweep_id:
+        sql += " AND sweep_id = ?"
+        args.append(sweep_id)
+    con = rs.connect(store.loc)
+    rows = con.execute(sql, args).fetchall()
+    if not rows:
+        raise ValueError(f"no finite {metric!r} values for {algorithm}; run it first (radarflow run {algorithm} ...)")
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    for variant in sorted({r[0] for r in rows}):
+        v = np.sort([r[1] for r in rows if r[0] == variant])
+        ax.step(v, np.arange(1, len(v) + 1) / len(v), where="post", label=f"{variant} (n={len(v)}, median {np.median(v):.3g})")
+    ax.set(xlabel=metric, ylabel="CDF", title=f"{algorithm}: {metric}")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / f"cdf_{algorithm}_{metric}.png"
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -1,0 +1,233 @@
+"""Sweeps: experiments x parameter grid x seeds, one Prefect flow run, tasks on dask.distributed.
+
+A sweep spec (YAML, validated by :class:`SweepSpec`)::
+
+    sweep_id: hydra-grid                 # [a-z][a-z0-9_-]*; results partition
+    algorithm: hydra                     # hydra | mpl | muldar
+    experiments:
+      - name: hydra-s1-two-humans        # already in the catalog
+      - scenario: hydra-fig12-setup1     # simulated into the store on demand,
+        seeds: [0, 1, 2]                 #   cached by (scenario, seed, set)
+        set: {rows: "2"}
+    params: {method: fast}               # fixed parameters
+    grid:
+      product: {cap: [4, 6]}             # every combination
+      zip: {}                            # lists walked together
+    repeats: 1
+
+Execution: every (experiment, unit, parameter set) is one Prefect task
+running on a dask.distributed cluster through prefect-dask: an existing one
+(``scheduler``) or one LocalCluster for the whole process.  Run keys are
+deterministic; with ``resume`` (the default) a task whose metrics file exists
+is skipped, so a killed sweep re-run finishes the job without duplicating
+rows.  The spec, code version and data versions are stored at
+``<store>/results/sweeps/<sweep_id>.json``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from radarflow.catalog.store import Store
+from radarflow.catalog.version import code_version
+from radarflow.flows.runs import plan_units, resolve_params, run_unit
+from radarflow.schemas.results import SWEEP_ID_RE
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class ExperimentRef(_Strict):
+    name: str | None = None
+    scenario: str | None = None
+    seeds: list[int] = Field(default_factory=lambda: [0])
+    set: dict[str, str] = Field(default_factory=dict)
+    trials: list[str] | None = None
+
+    @model_validator(mode="after")
+    def _one_source(self):
+        if (self.name is None) == (self.scenario is None):
+            raise ValueError("give exactly one of 'name' (catalog experiment) or 'scenario' (simulated)")
+        return self
+
+
+class Grid(_Strict):
+    product: dict[str, list[Any]] = Field(default_factory=dict)
+    zip: dict[str, list[Any]] = Field(default_factory=dict)
+
+    @model_validator(mode="after")
+    def _zip_lengths(self):
+        lens = {len(v) for v in self.zip.values()}
+        if len(lens) > 1:
+            raise ValueError(f"grid.zip lists must have equal lengths, got {sorted(lens)}")
+        both = set(self.product) & set(self.zip)
+        if both:
+            raise ValueError(f"parameter {sorted(both)[0]!r} is in both grid.product and grid.zip")
+        return self
+
+    def points(self) -> list[dict[str, Any]]:
+        prod_keys = sorted(self.product)
+        prods = [dict(zip(prod_keys, combo)) for combo in itertools.product(*(self.product[k] for k in prod_keys))]
+        zkeys = sorted(self.zip)
+        zips = [dict(zip(zkeys, vals)) for vals in zip(*(self.zip[k] for k in zkeys))] if zkeys else [{}]
+        return [{**a, **b} for a in prods for b in zips]
+
+
+class SweepSpec(_Strict):
+    sweep_id: str = Field(pattern=SWEEP_ID_RE.pattern)
+    algorithm: Literal["hydra", "mpl", "muldar"]
+    experiments: list[ExperimentRef] = Field(min_length=1)
+    params: dict[str, Any] = Field(default_factory=dict)
+    grid: Grid = Field(default_factory=Grid)
+    repeats: int = Field(default=1, ge=1, le=1000)
+    description: str = ""
+
+    def param_sets(self) -> list[dict[str, Any]]:
+        return [{**self.params, **pt} for pt in self.grid.points()]
+
+
+def load_spec(path: str | Path) -> SweepSpec:
+    p = Path(path)
+    try:
+        data = yaml.safe_load(p.read_text())
+    except OSError as e:
+        raise ValueError(f"{p}: cannot read sweep spec: {e.strerror}") from None
+    except yaml.YAMLError as e:
+        raise ValueError(f"{p}: not valid YAML: {getattr(e, 'problem', e)}") from None
+    try:
+        spec = SweepSpec.model_validate(data)
+    except ValidationError as e:
+        msgs = []
+        for err in e.errors():
+            loc = "".join(f"[{x}]" if isinstance(x, int) else f".{x}" for x in err["loc"]).lstrip(".") or "spec"
+            msgs.append(f"{loc}: {err['msg']}")
+        raise ValueError(f"{p}: " + "; ".join(msgs)) from None
+    for ps in spec.param_sets():
+        resolve_params(spec.algorithm, ps)
+    return spec
+
+
+def scenario_experiment_name(ref: ExperimentRef, seed: int) -> str:
+    digest = hashlib.sha256(json.dumps([ref.scenario, seed, sorted(ref.set.items())]).encode()).hexdigest()[:8]
+    return f"{ref.scenario}-s{seed}-{digest}"[:64]
+
+
+def materialize(store: Store, ref: ExperimentRef) -> list[str]:
+    """Catalog names for a reference; scenarios are simulated and ingested once (cached by parameters)."""
+    if ref.name is not None:
+        store._require(ref.name)
+        return [ref.name]
+    from radarflow.flows.simulate import simulate
+
+    names = []
+    for seed in ref.seeds:
+        name = scenario_experiment_name(ref, seed)
+        if not store.has(name):
+            raw = Path(store.loc.path("raw", name)) if store.loc.is_local else Path(".cache/raw") / name
+            manifest = simulate(ref.scenario, raw, seed=seed, overrides=dict(ref.set))
+            data = yaml.safe_load(Path(manifest).read_text())
+            data["experiment"] = name
+            Path(manifest).write_text(yaml.safe_dump(data, sort_keys=False))
+            store.ingest(manifest)
+        names.append(name)
+    return names
+
+
+def plan(store: Store, spec: SweepSpec) -> list[dict]:
+    """Every task of the sweep: (experiment unit, parameter set, repeat)."""
+    jobs = []
+    for ref in spec.experiments:
+        for name in materialize(store, ref):
+            for unit in plan_units(store, spec.algorithm, name, ref.trials):
+                for ps in spec.param_sets():
+                    for rep in range(spec.repeats):
+                        params = {**ps, **({"repeat": rep} if spec.repeats > 1 else {})}
+                        jobs.append({"unit": asdict(unit), "params": params})
+    return jobs
+
+
+def _record(store: Store, spec: SweepSpec, jobs: list[dict], status: str, summary: dict | None = None) -> None:
+    exps = sorted({j["unit"]["experiment"] for j in jobs})
+    store.loc.write_json(
+        {
+            "spec": spec.model_dump(mode="json"),
+            "code_version": code_version(),
+            "data_versions": {e: store.data_version(e) for e in exps},
+            "tasks": len(jobs),
+            "status": status,
+            "summary": summary or {},
+        },
+        "results",
+        "sweeps",
+        f"{spec.sweep_id}.json",
+    )
+
+
+def sweep_task_fn(store_url: str, alg: str, job: dict, sweep_id: str, resume: bool) -> dict:
+    from radarflow.flows.runs import Unit
+
+    unit = Unit(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in job["unit"].items()})
+    params = {k: v for k, v in job["params"].items() if k != "repeat"}
+    return run_unit(store_url, alg, unit, params, sweep_id, resume=resume)
+
+
+def sweep_body(spec_path: str, store_url: str, resume: bool, progress: bool, submit) -> dict:
+    """The sweep flow's body; ``submit(store_url, alg, job, sweep_id, resume)`` returns a Prefect future."""
+    from prefect.futures import as_completed
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    spec = load_spec(spec_path)
+    store = Store(store_url)
+    jobs = plan(store, spec)
+    _record(store, spec, jobs, "running")
+    futures = [submit(store_url, spec.algorithm, j, spec.sweep_id, resume) for j in jobs]
+    done = skipped = 0
+    with Progress(TextColumn(f"sweep {spec.sweep_id}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                  TimeRemainingColumn(), disable=not progress) as bar:
+        t = bar.add_task("tasks", total=len(futures))
+        for fut in as_completed(futures):
+            res = fut.result()
+            done += 1
+            skipped += bool(res.get("skipped"))
+            bar.update(t, advance=1)
+    summary = {"sweep_id": spec.sweep_id, "tasks": len(jobs), "computed": done - skipped, "skipped": skipped}
+    _record(store, spec, jobs, "complete", summary)
+    return summary
+
+
+def run_sweep(spec_path: str | Path, store_url: str, *, scheduler: str | None = None, resume: bool = True,
+              progress: bool = True) -> dict:
+    """Run a sweep once: validate, start (or join) a dask cluster, run the Prefect flow."""
+    from prefect_dask import DaskTaskRunner
+
+    from radarflow.flows.engine import sweep_flow
+
+    load_spec(spec_path)  # bad specs fail before any cluster starts
+    cluster = None
+    if scheduler is None:
+        from distributed import LocalCluster
+
+        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None)
+        scheduler = cluster.scheduler_address
+    try:
+        f = sweep_flow.with_options(task_runner=DaskTaskRunner(address=scheduler))
+        return f(str(Path(spec_path).resolve()), store_url, resume, progress)
+    finally:
+        if cluster is not None:
+            cluster.close()

@@ -1,0 +1,75 @@
+"""Per-algorithm scoring of detections against truth: the rows of the ``metrics`` table.
+
+Each function returns plain dicts ``{variant, metric, value, unit, target_id}``;
+the flow adds the identity columns.  Set-level metrics use ``target_id = "all"``.
+
+* Hydra (paper section 5): ``localization_error`` per target = the minimum
+  distance from the target to the detections of order <= the variant's order
+  (the paper's metric), plus ``detections``, ``precision_0p3``, ``recall_0p3``
+  because a minimum distance alone rewards false alarms.  The ``baseline``
+  variant is scored on its own detections.  ``beyond_fov`` targets get their own
+  rows; the flag is kept in ``target_id`` as ``<id>`` and summarised by the
+  ``results summary`` queries through the truth stored with the experiment.
+* MPL (TTW paper eq. 8): ``chamfer`` between the estimated people and the true
+  positions, ``detections`` (the person count) and precision/recall at 0.3 m.
+* MULDAR: ``chamfer_sq`` (m^2, the MULDAR definition) and ``chamfer`` (m)
+  between the point cloud and the truth outlines sampled every 1 cm.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from radarflow.ops.detections import AlgorithmResult, Detection
+from radarflow.ops.metrics import chamfer, chamfer_sq, localization_error, outline_points, precision_recall, targets
+
+HYDRA_ORDER = {"single-bounce": 1, "double-bounce": 2, "triple-bounce": 3}
+
+
+def _xy(dets: list[Detection]) -> np.ndarray:
+    return np.array([[d.x_m, d.y_m] for d in dets], float).reshape(-1, 2)
+
+
+def _row(variant: str, metric: str, value: float, unit: str, target_id: str = "all") -> dict:
+    return {"variant": variant, "metric": metric, "value": float(value), "unit": unit, "target_id": target_id}
+
+
+def _set_metrics(variant: str, det_xy: np.ndarray, tgt: list[dict]) -> list[dict]:
+    sets = [outline_points(o) for o in tgt]
+    prec, rec = precision_recall(sets, det_xy, radius_m=0.3)
+    return [
+        _row(variant, "detections", len(det_xy), "1"),
+        _row(variant, "precision_0p3", prec, "1"),
+        _row(variant, "recall_0p3", rec, "1"),
+    ]
+
+
+def score_hydra(result: AlgorithmResult, truth_objects: list[dict], variants: list[str]) -> list[dict]:
+    """Metrics rows per Hydra variant (cumulative over orders for the staged variants)."""
+    tgt = targets(truth_objects)
+    rows: list[dict] = []
+    for variant in variants:
+        if variant in HYDRA_ORDER:
+            order = HYDRA_ORDER[variant]
+            dets = [d for d in result.detections if d.variant in HYDRA_ORDER and (d.order or 0) <= order]
+        else:
+            dets = result.by_variant(variant)
+        xy = _xy(dets)
+        for o in tgt:
+            rows.append(_row(variant, "localization_error", localization_error(outline_points(o), xy), "m", o["id"]))
+        rows += _set_metrics(variant, xy, tgt)
+    return rows
+
+
+def score_point_sets(result: AlgorithmResult, truth_objects: list[dict], variants: list[str], *, squared: bool) -> list[dict]:
+    """Chamfer metrics (MPL: ``chamfer``; MULDAR: ``chamfer_sq`` and ``chamfer``) per variant."""
+    tgt = targets(truth_objects)
+    truth_xy = np.concatenate([outline_points(o) for o in tgt]) if tgt else np.zeros((0, 2))
+    rows: list[dict] = []
+    for variant in variants:
+        xy = _xy(result.by_variant(variant))
+        if squared:
+            rows.append(_row(variant, "chamfer_sq", chamfer_sq(xy, truth_xy), "m2"))
+        rows.append(_row(variant, "chamfer", chamfer(xy, truth_xy), "m"))
+        rows += _set_metrics(variant, xy, tgt)
+    return rows
