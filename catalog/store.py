@@ -114,6 +114,14 @@ def _digest(obj: Any) -> str:
     return hashlib.sha256(json.dumps(obj, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
+def _jsonable(o: Any) -> Any:
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    return str(o)
+
+
 def _now() -> str:
     return datetime.now(timezone.utc).isoformat(timespec="seconds")
 
@@ -526,10 +534,24 @@ class _Plan:
             "description": self.manifest.description,
             "truth": json.dumps(self.truth),
             "background_cells": json.dumps(self.background),
+            "capture_attrs": json.dumps(self.capture_attrs(), sort_keys=True, default=_jsonable),
             "source": json.dumps({"manifest": "(ingest in progress)"}),
         }
+        offsets = [c.part.extra_attrs.get("rx_start_offsets_hz") for c in self.cells if getattr(c.part, "extra_attrs", None)]
+        offsets = [o for o in offsets if o is not None]
+        if offsets:  # MulDar: receiving x transmitting radar start-frequency offsets (SPEC section 2)
+            attrs["rx_start_offsets_hz"] = json.dumps(np.asarray(offsets[0], float).tolist())
         ds = xr.Dataset(data_vars, coords=coords, attrs=attrs)
         return stamp_attrs(ds, schema)
+
+    def capture_attrs(self) -> dict:
+        """What the readers report beyond SPEC's variables (warnings, offsets, drop counts), per cell."""
+        out = {}
+        for c in self.cells:
+            extra = {**getattr(c.part, "extra_attrs", {}), **({"stats": c.part.stats} if c.part.stats else {})}
+            if extra:
+                out[c.key] = extra
+        return out
 
     def write_template(self, zstore, fault) -> None:
         ds = self.template()

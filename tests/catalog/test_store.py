@@ -192,8 +192,8 @@ def _content(store: str, name: str):
     data = {k: ds[k].values for k in ds.variables}
     attrs = {k: v for k, v in ds.attrs.items() if k != "source"}
     src = json.loads(ds.attrs["source"])
-    src.pop("ingested_utc", None)
-    src.pop("manifest", None)
+    for k in ("ingested_utc", "manifest", "code_version"):  # provenance stamps
+        src.pop(k, None)
     return data, attrs, src
 
 
