@@ -372,3 +372,18 @@ def test_advanced_frame_bursts(tmp_path):
     want = x.transpose(1, 3, 0, 2, 4, 5).reshape(4, NF, NLOOP, NRX, NS)
     np.testing.assert_array_equal(out, want)
     np.testing.assert_array_equal(np.argmax(np.abs(part.tx_weights), 1), [0, 2, 1, 0])
+
+
+def test_headered_first_and_last_packet_lost_infinite_frames(tmp_path):
+    """numFrames 0 (infinite): the frame count comes from the byte counts; a lost first packet still detects."""
+    x = known_signal()
+    stream = ti_bytes(x, lanes=2)  # 6144 B = 5 packets, the last one short
+    (tmp_path / "cap_Raw_0.bin").write_bytes(_packets(stream, 14, drop={0, 4}))
+    mmwave_json(tmp_path, n_frames=0)
+    _, part, out = read_all(tmp_path, "cap_Raw_0.bin")
+    assert part.stats["dropped_packets"] == 2 and part.n_frame == NF  # 4 * 1456 B rounded up to whole frames
+    np.testing.assert_array_equal(part.frame_valid, [False, True, True, False])
+    np.testing.assert_array_equal(out[:, 1:3], expected(x)[:, 1:3])
+    tail = out[:, 3].transpose(1, 0, 2, 3).reshape(-1)  # stream order: loop, chirp, rx, sample
+    lost = (6144 - 4 * 1456) // 4  # complex samples of the lost short packet
+    assert np.all(tail[-lost:] == 0) and np.all(tail[:-lost] != 0)
