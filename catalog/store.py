@@ -337,15 +337,19 @@ class Store:
         lockdir = Path(self.loc.path("locks"))
         lockdir.mkdir(parents=True, exist_ok=True)
         lock = lockdir / f"{name}.lock"
-        for _ in range(2):
+        for _ in range(3):
             try:
                 fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
                 break
             except FileExistsError:
-                if not _lock_is_stale(lock):
-                    owner = lock.read_text().strip() or "?"
+                try:
+                    stale = _lock_is_stale(lock)
+                    owner = "" if stale else lock.read_text().strip()
+                except FileNotFoundError:  # the holder finished between our open and our look: try again
+                    continue
+                if not stale:
                     raise StoreError(
-                        f"experiment {name!r} is being written by another process (pid {owner}); "
+                        f"experiment {name!r} is being written by another process (pid {owner or '?'}); "
                         f"wait for it to finish, then re-run"
                     ) from None
                 lock.unlink(missing_ok=True)
@@ -388,6 +392,8 @@ class Store:
         ds = maps.copy()
         ds.attrs.update({k: (json.dumps(v) if isinstance(v, (dict, list)) else v) for k, v in provenance.items()})
         path = ("experiments", name, "products", algorithm, run_key)
+        root = zarr.open_group(self.loc.zarr_store("experiments", name), mode="r+")
+        root.require_group("products").require_group(algorithm)  # explicit groups: the hierarchy stays valid
         ds.to_zarr(self.loc.zarr_store(*path), mode="w", consolidated=False, zarr_format=3)
         return "/".join(path[2:])
 
@@ -630,6 +636,7 @@ def _plan(m: Manifest, base: Path, mpath: Path) -> _Plan:
     for i, cap in enumerate(m.captures):
         try:
             reader = reader_for(cap.format)(cap, base, m.radars)
+            _inside_base(reader.sources(), base)  # before probe: no bytes from outside the folder are used
             parts = reader.probe()
             probes.append((i, reader, parts))
         except FormatError as e:
@@ -685,6 +692,18 @@ def _plan(m: Manifest, base: Path, mpath: Path) -> _Plan:
     frame_bytes = 8 * (p0.n_tx_config * p0.n_chirp * p0.n_rx * p0.n_sample if m.kind == "fmcw" else p0.n_range_bin)
     frame_chunk = int(max(1, min(n_frame, CHUNK_TARGET_BYTES // frame_bytes)))
     return _Plan(m, base, m.kind, radars, olist, tlist, cells, static, per_radar, n_frame, frame_chunk, truth, background)
+
+
+def _inside_base(sources: list[Path], base: Path) -> None:
+    """Every file a capture reads must resolve inside the manifest folder (options and symlinks included)."""
+    root = os.path.realpath(base)
+    for p in sources:
+        real = os.path.realpath(p)
+        if real != root and not real.startswith(root + os.sep):
+            raise FormatError(
+                f"source {os.path.relpath(p, base)!r} resolves to {real!r}, outside the manifest folder (an option path or a symlink "
+                f"escapes it); copy the file into the folder"
+            )
 
 
 def _consistent(errors: list[str], what: str, values: list, names: list[str]) -> Any:

@@ -24,7 +24,7 @@ def register(app: typer.Typer) -> None:
     @sweep_app.command("run")
     @handle_errors
     def sweep_run(
-        spec: Annotated[Path, typer.Argument(help="Sweep spec YAML (see docs/sweeps.md).")],
+        spec: Annotated[Path, typer.Argument(help="Sweep spec YAML (format: see the README, Sweeps).")],
         resume: Annotated[bool, typer.Option("--resume/--no-resume", help="Skip runs whose results exist.")] = True,
         scheduler: SchedulerOpt = None,
         store: StoreOpt = None,

@@ -74,7 +74,7 @@ def scheduled_sweep(spec_path: str, store_url: str, scheduler: str | None = None
     """What ``radarflow sweep schedule`` serves: each scheduled run runs the sweep (resuming) as a subflow."""
     from radarflow.flows.sweeps import run_sweep
 
-    return run_sweep(spec_path, store_url, scheduler=scheduler, resume=True, progress=False)
+    return run_sweep(spec_path, store_url, scheduler=scheduler, resume=True, progress=False, processes=False)
 
 
 def serve_sweep(spec_path: str, store_url: str, *, cron: str | None = None, interval: float | None = None,
@@ -91,4 +91,5 @@ def serve_sweep(spec_path: str, store_url: str, *, cron: str | None = None, inte
         interval=interval,
         parameters={"spec_path": str(Path(spec_path).resolve()), "store_url": store_url, "scheduler": scheduler},
         pause_on_shutdown=False,
+        limit=1,  # one sweep run at a time; a late run resumes what the previous one left
     )

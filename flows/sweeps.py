@@ -29,6 +29,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import logging
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any, Literal
@@ -212,8 +213,12 @@ def sweep_body(spec_path: str, store_url: str, resume: bool, progress: bool, sub
 
 
 def run_sweep(spec_path: str | Path, store_url: str, *, scheduler: str | None = None, resume: bool = True,
-              progress: bool = True) -> dict:
-    """Run a sweep once: validate, start (or join) a dask cluster, run the Prefect flow."""
+              progress: bool = True, processes: bool = True) -> dict:
+    """Run a sweep once: validate, start (or join) a dask cluster, run the Prefect flow.
+
+    Without ``scheduler`` a LocalCluster of 2 single-threaded workers is started for this call
+    (worker processes by default; ``processes=False`` keeps them in-process, cheaper for scheduled runs).
+    """
     from prefect_dask import DaskTaskRunner
 
     from radarflow.flows.engine import sweep_flow
@@ -223,7 +228,8 @@ def run_sweep(spec_path: str | Path, store_url: str, *, scheduler: str | None = 
     if scheduler is None:
         from distributed import LocalCluster
 
-        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None)
+        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=processes, dashboard_address=None,
+                               silence_logs=logging.WARNING)
         scheduler = cluster.scheduler_address
     try:
         f = sweep_flow.with_options(task_runner=DaskTaskRunner(address=scheduler))

@@ -1,0 +1,82 @@
+import json
+from pathlib import Path
+
+import pyarrow.parquet as pq
+import pytest
+from typer.testing import CliRunner
+
+from radarflow.catalog import results as rs
+from radarflow.catalog.storage import Location
+from radarflow.catalog.store import Store
+from radarflow.cli.main import app
+from radarflow.flows.runs import parse_params, plan_units, resolve_params, run_unit
+from radarflow.schemas.results import DETECTIONS, METRICS_TABLE
+
+runner = CliRunner()
+
+
+def test_parse_params_types():
+    assert parse_params(["a=1", "b=0.5", "c=true", "d=[1, 2]", "e=exact"]) == {"a": 1, "b": 0.5, "c": True, "d": [1, 2], "e": "exact"}
+    with pytest.raises(ValueError, match="expected key=value"):
+        parse_params(["oops"])
+
+
+def test_unknown_param_lists_valid():
+    with pytest.raises(ValueError, match="--param nope: .*valid parameters: "):
+        resolve_params("mpl", {"nope": 1})
+
+
+def test_run_unit_writes_spec_tables_and_is_idempotent(uwb_store):
+    s = Store(uwb_store)
+    units = plan_units(s, "mpl", "flow-uwb")
+    assert [u.trial for u in units] == ["t000", "t001"]
+    out1 = run_unit(uwb_store, "mpl", units[0], {}, "adhoc")
+    out2 = run_unit(uwb_store, "mpl", units[0], {}, "adhoc")
+    assert out1["run_keys"] == out2["run_keys"]  # deterministic
+    root = Path(uwb_store) / "results"
+    files = sorted(root.rglob("*.parquet"))
+    assert len(files) == 4  # 2 variants x (detections, metrics); the re-run replaced, not added
+    for f in files:
+        assert f.parent.name == "algorithm=mpl" and f.parent.parent.name == "sweep_id=adhoc"
+        assert f.name.startswith("part-") and f.name[5:21] in out1["run_keys"].values()
+        schema = pq.read_schema(f)
+        want = DETECTIONS if "detections" in f.parts else METRICS_TABLE
+        assert schema.names == want.names
+    cols, rows = rs.query(Location.parse(uwb_store), "SELECT run_key, metric, target_id, count(*) FROM metrics GROUP BY ALL HAVING count(*) > 1")
+    assert rows == []
+    cols, rows = rs.query(Location.parse(uwb_store), "SELECT DISTINCT variant, params_json FROM metrics ORDER BY variant")
+    assert [r[0] for r in rows] == ["mpl", "sigma-superposition"]
+    assert json.loads(rows[0][1])["sigma_i_m"] == 0.05  # defaults fully resolved into the row
+    prod = s.open_product("flow-uwb", "mpl", out1["run_keys"]["mpl"])
+    assert prod.attrs["run_key"] == out1["run_keys"]["mpl"] and "code_version" in prod.attrs
+    # resume skips finished runs
+    assert run_unit(uwb_store, "mpl", units[0], {}, "adhoc", resume=True)["skipped"] is True
+    # a different parameter gives different keys
+    other = run_unit(uwb_store, "mpl", units[0], {"sigma_i_m": 0.08}, "adhoc")
+    assert set(other["run_keys"].values()).isdisjoint(out1["run_keys"].values())
+
+
+def test_cli_run_query_summary_explain_through_prefect(uwb_store, tmp_path):
+    r = runner.invoke(app, ["run", "mpl", "--experiment", "flow-uwb", "--store", uwb_store, "--sweep-id", "cli-test", "--json"])
+    assert r.exit_code == 0, r.output
+    out = json.loads(r.stdout)
+    assert len(out) == 2
+    key = out[0]["run_keys"]["mpl"]
+    r = runner.invoke(app, ["results", "query", "SELECT count(DISTINCT run_key) AS n FROM metrics WHERE sweep_id = 'cli-test'", "--store", uwb_store, "--json"])
+    assert json.loads(r.stdout) == [{"n": 4}]
+    r = runner.invoke(app, ["results", "summary", "--store", uwb_store, "--json"])
+    assert any(row["metric"] == "chamfer" for row in json.loads(r.stdout))
+    r = runner.invoke(app, ["results", "explain", key, "--store", uwb_store, "--json"])
+    info = json.loads(r.stdout)
+    assert info["experiment"] == "flow-uwb" and info["params"]["sigma_i_m"] == 0.05 and info["sources"]
+    r = runner.invoke(app, ["results", "query", "SELEC nonsense", "--store", uwb_store])
+    assert r.exit_code == 2 and "SQL error" in r.stderr
+    r = runner.invoke(app, ["run", "mpl", "--experiment", "flow-uwb", "--store", uwb_store, "--param", "bogus=1"])
+    assert r.exit_code == 2 and "--param bogus" in r.stderr
+    r = runner.invoke(app, ["run", "hydra", "--experiment", "flow-uwb", "--store", uwb_store])
+    assert r.exit_code == 2 and "needs a fmcw experiment" in r.stderr
+    r = runner.invoke(app, ["plot", "cdf", "--algorithm", "mpl", "--store", uwb_store, "--out", str(tmp_path / "p")])
+    assert r.exit_code == 0 and Path(r.stdout.strip()).stat().st_size > 1000
+    r = runner.invoke(app, ["plot", "mpl", "--experiment", "flow-uwb", "--trial", "t000", "--store", uwb_store, "--out", str(tmp_path / "p")])
+    assert r.exit_code == 0, r.output
+    assert all(Path(p).stat().st_size > 1000 for p in r.stdout.split())

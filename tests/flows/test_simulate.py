@@ -1,0 +1,137 @@
+"""``radarflow simulate``: every FMCW scenario at a reduced size, manifests, and simulate -> write -> read round trips."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import yaml
+
+from radarflow.catalog.formats import reader_for
+from radarflow.flows.simulate import list_scenarios, simulate, write_capture
+from radarflow.ops.fmcw_sim import FmcwChirp, RadarPose, simulate_radar, tdm_weights
+from radarflow.ops.scenario_tools import chirp_kwargs
+from radarflow.ops.scenarios import SimulatedCapture, load_all
+from radarflow.ops.scenarios_hydra import beam_weights
+from radarflow.ops.scene import PointObject, Scene, build_arrays
+from radarflow.schemas.manifest import Capture, load_manifest
+
+HYDRA_SMALL = {"frames": "1", "chirps": "2", "max_order": "1", "facet_m": "0.1"}
+MULDAR_SMALL = {"frames": "2", "max_order": "1", "facet_m": "0.04"}
+REDUCED = {
+    "hydra-fig9": dict(HYDRA_SMALL, reflector="whiteboard", breathing_mm="5", frames="2"),
+    "hydra-fig10": dict(HYDRA_SMALL, beams="-10,10", max_order="2", facet_m="0.2"),
+    "hydra-fig11": dict(HYDRA_SMALL, max_order="3"),
+    "hydra-fig12-setup1": dict(HYDRA_SMALL, grid_step_m="5"),
+    "hydra-fig12-setup2": dict(HYDRA_SMALL, grid_step_m="5"),
+    "hydra-fig12-setup3": dict(HYDRA_SMALL, grid_step_m="5"),
+    "hydra-fig17": dict(HYDRA_SMALL, reflectors="2", positions="1", beam_step_deg="40"),
+    "hydra-fig14": dict(HYDRA_SMALL, setup="d", reflector="whiteboard"),
+    "muldar-planar": dict(MULDAR_SMALL, material="wood", angles="-45,45"),
+    "muldar-curve": dict(MULDAR_SMALL, curvatures="-2"),
+    "muldar-objects": dict(MULDAR_SMALL, poses="manual"),
+    "muldar-corridor": dict(MULDAR_SMALL, facet_m="0.1"),
+    "muldar-car": dict(MULDAR_SMALL, views="1", facet_m="0.1"),
+}
+
+
+def test_every_fmcw_scenario_of_spec_section_6_is_registered():
+    names = {s.name for s in list_scenarios()}
+    assert set(REDUCED) <= names
+    for s in list_scenarios():
+        if s.name in REDUCED:
+            assert set(REDUCED[s.name]) <= set(s.options) | {"snr_db"}
+
+
+def _read_all(manifest_path):
+    m = load_manifest(manifest_path)
+    out = {}
+    for c in m.captures:
+        r = reader_for(c.format)(c, manifest_path.parent, m.radars)
+        for part in r.probe():
+            out[(c.trial, part.radar)] = (part, r.read(part, 0, part.n_frame))
+    return m, out
+
+
+@pytest.mark.parametrize("name", sorted(REDUCED))
+def test_scenario_simulates_writes_and_reads_back(name, tmp_path):
+    """Reduced size: the manifest validates, truth is set, and the readers give back the simulator's baseband."""
+    scenarios = load_all()
+    exp = scenarios[name].fn(0, REDUCED[name])
+    path = simulate(name, tmp_path / name, seed=0, overrides=REDUCED[name])
+    m, parts = _read_all(path)
+    assert m.experiment == name and m.truth
+    roles = {o.role for t in m.truth for o in t.objects}
+    assert "target" in roles
+    by_trial = {c.trial: c for c in m.captures}
+    for cap in exp.captures:
+        entry = next(c for c in m.captures if c.path == cap.path)
+        for key, arr in cap.arrays.items():
+            radar = entry.radar if entry.radar else next(
+                r.name for r in m.radars if f"radar_{r.name[-1]}" == key)
+            part, got = parts[(entry.trial, radar)]
+            assert got.shape == arr.shape
+            # int16 rounding only (nothing clips at the simulated full scale)
+            assert np.max(np.abs(got - arr)) <= 0.5 * np.sqrt(2) + 1e-3
+            assert np.max(np.abs(arr)) < 32767
+    if name.startswith("hydra"):
+        for c in m.captures:
+            assert c.options["beam_azimuth_deg"]
+            part, _ = parts[(c.trial, "cascade")]
+            assert np.allclose(part.beam_azimuth_deg, c.options["beam_azimuth_deg"])
+            # the reader's SPEC weights are the ones the simulator transmitted with
+            assert np.allclose(part.tx_weights, beam_weights(c.options["beam_azimuth_deg"]), atol=1e-6)
+        if name == "hydra-fig9":
+            h2 = next(o for o in m.truth[0].objects if o.id == "h2")
+            assert h2.beyond_fov
+        if name == "hydra-fig10":
+            assert by_trial["bg"].background
+    else:
+        for c in m.captures:
+            n = len(m.radars)
+            assert np.shape(c.options["rx_start_offsets_hz"]) == (n, n)
+
+
+def test_dca1000_tdm_round_trip(tmp_path):
+    """A TDM-MIMO AWR1843BOOST capture through write_dca1000 and the ti-dca1000 reader."""
+    chirp = FmcwChirp(77e9, 60e12, 10e6, 128, 6e-6, 7e-6, 30e-6)
+    radar = RadarPose("ti-awr1843boost", 0.0, 0.0, 90.0)
+    sa = build_arrays(Scene((PointObject("h", "human", 0.3, 2.0), PointObject("c", "cylinder", -0.8, 3.0))))
+    cap = simulate_radar(sa, radar, chirp, tdm_weights(3, [0, 2]), n_frames=3, n_chirps=4,
+                         rng=np.random.default_rng(1), max_order=2)
+    sim = SimulatedCapture("ti-dca1000", "raw/cap", {"iq": cap.iq},
+                           {"chirp": chirp_kwargs(chirp), "model": "ti-awr1843boost", "tx_order": [0, 2]})
+    write_capture(sim, tmp_path)
+    entry = Capture(radar="r", pose=0, trial="t000", format="ti-dca1000", path="raw/cap_Raw_0.bin")
+    radars = [type("R", (), {"name": "r", "model": "ti-awr1843boost"})()]
+    reader = reader_for("ti-dca1000")(entry, tmp_path, radars)
+    part = reader.probe()[0]
+    got = reader.read(part, 0, part.n_frame)
+    assert got.shape == cap.iq.shape
+    assert np.max(np.abs(got - cap.iq)) <= 0.5 * np.sqrt(2) + 1e-3
+    assert np.allclose(part.tx_weights[:, [0, 2]], np.eye(2))
+
+
+def test_simulate_is_deterministic_and_atomic(tmp_path):
+    ov = REDUCED["hydra-fig11"]
+    a = simulate("hydra-fig11", tmp_path / "a", seed=3, overrides=ov)
+    b = simulate("hydra-fig11", tmp_path / "b", seed=3, overrides=ov)
+    c = simulate("hydra-fig11", tmp_path / "c", seed=4, overrides=ov)
+    def data(p):
+        return (p.parent / "raw" / "t000" / "master_0000_data.bin").read_bytes()
+
+    assert data(a) == data(b) != data(c)
+    assert a.read_text() == b.read_text()
+    assert not list((tmp_path / "a").glob(".experiment-*"))
+    assert yaml.safe_load(a.read_text())["truth"][0]["objects"][0]["id"] == "c1"
+
+
+def test_simulate_rejects_bad_names(tmp_path):
+    with pytest.raises(ValueError, match="unknown scenario 'hydra-fig99'; valid: .*hydra-fig9"):
+        simulate("hydra-fig99", tmp_path)
+    with pytest.raises(ValueError, match="has no option 'colour'; valid: "):
+        simulate("hydra-fig9", tmp_path, overrides={"colour": "red"})
+    with pytest.raises(ValueError, match="--set material='gold': valid values are metal, plastic"):
+        simulate("muldar-planar", tmp_path, overrides={"material": "gold"})
+    with pytest.raises(ValueError, match="--set frames='many': expected an integer"):
+        simulate("hydra-fig9", tmp_path, overrides={"frames": "many"})
+    assert not (tmp_path / "experiment.yaml").exists()
