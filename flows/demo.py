@@ -1,56 +1,91 @@
 """``make demo``: the main job on the embedded default store, end to end.
 
-Steps: build a small synthetic experiment with the schema builders, write it
-as a native-format file plus ``experiment.yaml``, ingest it through the real
-ingest path into ``<out>/store`` and print the catalog.
+1. simulate three scenes with the physics simulator, written as the radars' real raw files
+   (TI cascade for Hydra Fig. 9, XeThru X4 through a brick wall, three AWR2243BOOST MulDar
+   recordings of a metal board);
+2. ingest them through the real ingest path into ``<out>/store`` (zarr v3 + ledger);
+3. run Hydra, MPL and MULDAR as Prefect flows, writing maps to the store and detections and
+   metrics to Parquet;
+4. query the results with DuckDB and draw the maps with truth (PNG files under ``<out>/plots``).
+
+It also exports the Hydra experiment and re-imports it (``format: native``), the lab-to-lab path.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
+import os
 from pathlib import Path
 
 import yaml
 
-from radarflow.catalog.store import Store
-from radarflow.schemas.datasets import build_fmcw
+SCENES = [
+    ("hydra", "hydra-fig9", {}),
+    ("mpl", "ttw-wall", {"positions": "3", "duration_s": "20"}),
+    ("muldar", "muldar-planar", {"material": "metal", "angles": "0,30"}),
+]
 
 
-def write_synthetic(folder: Path) -> Path:
-    """Write a small synthetic FMCW experiment (native format) and its manifest; return the manifest."""
-    folder.mkdir(parents=True, exist_ok=True)
-    ds = build_fmcw(experiment="demo-synthetic", trials=("t000", "t001"), n_frame=8, seed=1)
-    ds.attrs["truth"] = json.dumps([{"trial": "t000", "objects": [{"id": "h1", "kind": "human", "x": 0.0, "y": 2.0}]}])
-    native = folder / "demo-synthetic.zarr"
-    if not native.exists():
-        ds.to_zarr(native, mode="w", consolidated=False, zarr_format=3)
-    manifest = folder / "experiment.yaml"
-    manifest.write_text(
-        yaml.safe_dump(
-            {
-                "experiment": "demo-synthetic",
-                "kind": "fmcw",
-                "description": "synthetic data from radarflow.schemas.build_fmcw",
-                "captures": [{"format": "native", "path": native.name}],
-            },
-            sort_keys=False,
-        )
-    )
-    return manifest
+def _experiment_name(manifest: Path) -> str:
+    return yaml.safe_load(manifest.read_text())["experiment"]
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--out", default="demo-out", help="working folder (raw files and the store)")
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--out", default="demo-out", help="working folder (raw files, store, plots)")
     args = ap.parse_args(argv)
+    os.environ.setdefault("PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS", "120")
+    os.environ.setdefault("PREFECT_LOGGING_LEVEL", "WARNING")
+
+    from radarflow.catalog import results as rs
+    from radarflow.catalog.store import Store
+    from radarflow.flows.engine import run_algorithm
+    from radarflow.flows.plots import plot_product
+    from radarflow.flows.simulate import simulate
+
     out = Path(args.out)
     store = Store(out / "store")
-    manifest = write_synthetic(out / "raw" / "demo-synthetic")
-    print(store.ingest(manifest).message)
+    ran = []
+    for alg, scenario, overrides in SCENES:
+        raw = out / "raw" / scenario
+        manifest = raw / "experiment.yaml"
+        if not manifest.exists():
+            print(f"[simulate] {scenario} {overrides or ''}")
+            simulate(scenario, raw, seed=0, overrides=overrides)
+        name = _experiment_name(manifest)
+        print(f"[ingest]   {store.ingest(manifest).message}")
+        print(f"[run]      {alg} on {name} (Prefect flow) ...")
+        res = run_algorithm(store.loc.url, alg, name, {}, sweep_id="demo")
+        ran.append((alg, name, res))
+        for p in plot_product(store, alg, name, out / "plots"):
+            print(f"[plot]     {p}")
+
+    hydra_name = ran[0][1]
+    exported = out / f"{hydra_name}-export.zip"
+    if not exported.exists():
+        store.export(hydra_name, exported)
+    native = out / "native-import.yaml"
+    native.write_text(
+        yaml.safe_dump({"experiment": f"{hydra_name}-copy", "kind": "fmcw", "captures": [{"format": "native", "path": exported.name}]})
+    )
+    print(f"[export]   {exported} -> [ingest] {store.ingest(native).message}")
+
+    print("\ncatalog:")
     for name in store.experiments():
         info = store.show(name)
-        print(f"{name:<32} {info['kind']:<5} {info['n_captured']}/{info['n_cells']} cells  dims={info['dims']}")
+        print(f"  {name:<34} {info['kind']:<5} {info['n_captured']}/{info['n_cells']} cells")
+    con = rs.connect(store.loc)
+    print("\nresults (DuckDB over the Parquet tables, sweep_id=demo):")
+    rows = con.execute(
+        """SELECT experiment, trial, variant, metric, target_id, round(value, 4)
+           FROM metrics WHERE sweep_id = 'demo'
+             AND metric IN ('localization_error', 'chamfer', 'chamfer_sq', 'detections', 'precision_0p3')
+           ORDER BY experiment, metric, trial, variant, target_id"""
+    ).fetchall()
+    for r in rows:
+        print("  " + "  ".join(f"{v!s:<{w}}" for v, w in zip(r, (24, 6, 20, 18, 6, 8))))
+    print(f"\nstore: {store.loc.url}   plots: {out / 'plots'}")
+    print(f"next: .venv/bin/radarflow results summary --store {store.loc.url}")
 
 
 if __name__ == "__main__":

@@ -141,13 +141,15 @@ def plot_product(store: Store, algorithm: str, experiment: str, out: Path, *, tr
     paths = []
     for key, prod in _products_for(store, experiment, algorithm, trial):
         unit = json.loads(prod.attrs.get("unit", "{}"))
-        maps = [v for v in prod.data_vars if prod[v].ndim == 2]
+        maps = _map_order(algorithm, [str(v) for v in prod.data_vars if prod[v].ndim == 2 and prod[v].dtype != bool])
         if not maps:
             continue
         fig, axes = plt.subplots(1, len(maps), figsize=(5.2 * len(maps), 5), squeeze=False)
+        dets = _detections_of(store, json.loads(prod.attrs.get("run_keys", "{}")))
         for ax, name in zip(axes[0], maps):
             _draw_map(ax, prod[name], ds, unit)
             _draw_truth_and_radars(ax, ds, unit.get("trial"))
+            _draw_detections(ax, algorithm, name, dets)
             ax.set(title=name, xlabel="x (m)", ylabel="y (m)", aspect="equal")
         fig.suptitle(f"{algorithm} {experiment} {unit.get('trial', '')} {unit.get('radar') or ''} run {key}")
         fig.tight_layout()
@@ -158,24 +160,78 @@ def plot_product(store: Store, algorithm: str, experiment: str, out: Path, *, tr
     return paths
 
 
+PREFERRED = {
+    "hydra": ["tcr_single_bounce", "tcr_double_bounce", "tcr_triple_bounce"],
+    "muldar": ["mono", "multi", "muldar"],
+    "mpl": ["sigma-superposition", "mpl"],
+}
+
+
+def _map_order(algorithm: str, names: list[str]) -> list[str]:
+    """The paper figures' panels first (Hydra TCR per order, MULDAR's Mono/Multi/MULDAR triptych)."""
+    pref = [n for n in PREFERRED.get(algorithm, []) if n in names]
+    return pref or sorted(names)
+
+
+def _coord_along(da: xr.DataArray, dim: str, hint: str) -> np.ndarray:
+    """The physical coordinate along ``dim`` (e.g. ``range_m`` on dim ``range``), else the index."""
+    for name, c in da.coords.items():
+        if c.dims == (dim,) and hint in str(name):
+            return np.asarray(c.values, float)
+    return np.asarray(da[dim].values, float)
+
+
+def _detections_of(store: Store, run_keys: dict[str, str]) -> list[tuple]:
+    if not run_keys:
+        return []
+    keys = ", ".join(f"'{k}'" for k in run_keys.values() if rs.RUN_KEY_RE.match(k))
+    con = rs.connect(store.loc)
+    return con.execute(f"SELECT variant, \"order\", x_m, y_m FROM detections WHERE run_key IN ({keys})").fetchall()
+
+
+def _draw_detections(ax, algorithm: str, panel: str, dets: list[tuple]) -> None:
+    """Hydra: the detections of order <= the panel's; point-cloud methods: only when few."""
+    order = {"single": 1, "double": 2, "triple": 3}
+    if algorithm == "hydra":
+        k = next((v for n, v in order.items() if n in panel), 3)
+        pts = [(x, y) for var, o, x, y in dets if var != "baseline" and (o or 0) <= k]
+    else:
+        pts = [(x, y) for var, o, x, y in dets if var == panel]
+        if len(pts) > 50:
+            return
+    if pts:
+        xy = np.asarray(pts)
+        ax.plot(xy[:, 0], xy[:, 1], "o", mfc="none", mec="lime", ms=11, mew=1.5, label="detections")
+
+
 def _draw_map(ax, da: xr.DataArray, ds: xr.Dataset, unit: dict) -> None:
     vals = np.asarray(da.values, float)
     rdim = next((d for d in da.dims if "range" in d), None)
     adim = next((d for d in da.dims if "azimuth" in d or "angle" in d), None)
     if rdim and adim:
         da = da.transpose(rdim, adim)
-        r = np.asarray(da[rdim].values, float)
-        a = np.deg2rad(np.asarray(da[adim].values, float))
+        r = _coord_along(da, rdim, "range")
+        a = np.deg2rad(_coord_along(da, adim, "azimuth"))
         ri = ds.radar.values.tolist().index(unit["radar"]) if unit.get("radar") in ds.radar.values.tolist() else 0
         pi = unit.get("pose") or 0
         px, py = ds.pose_xy.values[ri, pi]
         yaw = np.deg2rad(float(ds.pose_yaw_deg.values[ri, pi]) + float(unit.get("orientation_deg") or 0.0))
         R, A = np.meshgrid(r, a, indexing="ij")
-        ax.pcolormesh(px + R * np.cos(yaw + A), py + R * np.sin(yaw + A), np.asarray(da.values, float), shading="auto", cmap="inferno")
+        ax.pcolormesh(px + R * np.cos(yaw + A), py + R * np.sin(yaw + A), np.asarray(da.values, float),
+                      shading="nearest", cmap="inferno", norm=_norm(vals))
         return
     ydim, xdim = da.dims
     x, y = np.asarray(da[xdim].values, float), np.asarray(da[ydim].values, float)
-    ax.imshow(vals, origin="lower", extent=[x[0], x[-1], y[0], y[-1]], cmap="inferno", aspect="auto")
+    ax.imshow(vals, origin="lower", extent=[x[0], x[-1], y[0], y[-1]], cmap="inferno", aspect="auto", norm=_norm(vals))
+
+
+def _norm(vals: np.ndarray):
+    """A gamma stretch so that weak multi-bounce peaks stay visible next to the strongest one."""
+    from matplotlib.colors import PowerNorm
+
+    finite = vals[np.isfinite(vals)]
+    hi = float(finite.max()) if finite.size and finite.max() > 0 else 1.0
+    return PowerNorm(gamma=0.4, vmin=0.0, vmax=hi)
 
 
 def plot_cdf(store: Store, algorithm: str, out: Path, *, metric: str | None = None, experiment: str | None = None,
