@@ -43,7 +43,7 @@ class ManifestError(ValueError):
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)  # a NaN pose or truth point is an error
 
 
 class Pose(_Strict):
@@ -230,9 +230,11 @@ def load_manifest(path: str | os.PathLike) -> Manifest:
     if p.is_dir():
         p = p / "experiment.yaml"
     try:
-        text = p.read_text()
+        text = p.read_bytes().decode("utf-8")
     except OSError as e:
         raise ManifestError([f"cannot read manifest: {e.strerror}"], p) from None
+    except UnicodeDecodeError as e:
+        raise ManifestError([f"not UTF-8 text (byte {e.object[e.start]:#04x} at offset {e.start}); save it as UTF-8 YAML"], p) from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as e:

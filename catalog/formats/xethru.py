@@ -99,6 +99,11 @@ def _finite(name: str, value: Any, path: Path) -> float:
     return v
 
 
+MAX_GRID_FACTOR = 4
+"""A counter grid may be at most this many times the number of records (plus the slack below)."""
+MAX_GRID_SLACK = 1000
+
+
 def counter_grid(counters: np.ndarray, path: Path) -> tuple[np.ndarray, np.ndarray]:
     """Frame-counter grid of strictly increasing ``counters``: (frame_counter int64 with -1, frame_valid)."""
     c = np.asarray(counters, np.int64)
@@ -110,6 +115,14 @@ def counter_grid(counters: np.ndarray, path: Path) -> tuple[np.ndarray, np.ndarr
             f"(split the file where the radar restarted)"
         )
     n = int(c[-1] - c[0] + 1)
+    if n > MAX_GRID_FACTOR * len(c) + MAX_GRID_SLACK:
+        # A grid mostly made of dropped frames means a corrupt counter, not a lossy link: refuse
+        # before allocating it (a counter near 2**32 would otherwise ask for tens of GB).
+        i = int(np.argmax(steps)) + 1
+        raise FormatError(
+            f"{path.name}: frame counter jumps from {int(c[i - 1])} to {int(c[i])} ({int(steps[i - 1]) - 1:,} missing "
+            f"frames) in a file of {len(c):,} records; the counter is corrupt or the radar restarted: split the file there"
+        )
     grid = np.full(n, -1, np.int64)
     grid[c - c[0]] = c
     return grid, grid >= 0
