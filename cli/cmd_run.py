@@ -54,3 +54,20 @@ def register(app: typer.Typer) -> None:
         n_det = sum(o.get("detections", 0) for o in out)
         human = f"{algorithm.value}: {len(out)} unit(s), {n_det} detection(s), results in {root}/results (sweep_id={sweep_id})"
         emit(out, json_out, human)
+
+    @app.command("reproduce")
+    @handle_errors
+    def reproduce(
+        algorithm: Annotated[Algorithm, typer.Argument(help="hydra | mpl | muldar")],
+        quick: Annotated[bool, typer.Option("--quick", help="Fewer scenes and seeds (minutes instead of hours).")] = False,
+        scheduler: SchedulerOpt = None,
+        store: StoreOpt = None,
+        json_out: JsonOpt = False,
+        debug: DebugOpt = False,
+    ) -> None:
+        """Reproduce a paper's headline comparison on simulated scenes (a sweep, then bootstrap statistics)."""
+        from radarflow.flows.reproduce import format_table
+        from radarflow.flows.reproduce import reproduce as run_repro
+
+        out = run_repro(algorithm.value, store_root(store), quick=quick, scheduler=scheduler)
+        emit(out, json_out, format_table(out))

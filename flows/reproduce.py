@@ -122,23 +122,17 @@ def analyse_hydra(store: Store, sweep_id: str) -> list[dict]:
     return out
 
 
-def _config_of(store: Store, exp: str) -> str:
-    src = json.loads(store.open(exp).attrs.get("source", "{}"))
-    return src.get("scenario_config") or exp
-
-
 def analyse_mpl(store: Store, sweep_id: str) -> list[dict]:
     rows = _metrics(store, sweep_id, "chamfer")
     groups: dict[tuple, list[float]] = {}
     counts = _metrics(store, sweep_id, "detections")
-    for exp, trial, variant, tid, val in rows:
+    for exp, _trial, variant, _tid, val in rows:
         if variant != "mpl":
             continue
         groups.setdefault(_mpl_key(store, exp), []).append(val)
     out = []
-    paper = {("los", 3, False): "", ("los", 5, False): "", ("los", 3, True): "", ("los", 5, True): ""}
     for key in sorted(groups):
-        out.append(_row(f"p90 chamfer {key[0]}, {key[1]} positions, rotation={key[2]}", bootstrap_ci(groups[key], p90), paper.get(key, ""), "m"))
+        out.append(_row(f"p90 chamfer {key[0]}, {key[1]} positions, rotation={key[2]}", bootstrap_ci(groups[key], p90), "", "m"))
     for env in ("los", "wall"):
         g = {k[1:]: v for k, v in groups.items() if k[0] == env}
         if (3, False) in g and (5, False) in g:
@@ -152,7 +146,7 @@ def analyse_mpl(store: Store, sweep_id: str) -> list[dict]:
     if los and wall:
         out.append(_row("p90 wall / line of sight", ratio_ci(wall, los, p90), "target <= 1.5"))
     errs = []
-    for exp, trial, variant, tid, val in counts:
+    for exp, trial, variant, _tid, val in counts:
         if variant == "mpl":
             n_true = sum(1 for (t, _), o in _truth_flags(store, exp).items() if t == trial and o.get("role", "target") == "target")
             errs.append(abs(val - n_true))
@@ -172,7 +166,7 @@ def _mpl_key(store: Store, exp: str) -> tuple:
 def analyse_muldar(store: Store, sweep_id: str) -> list[dict]:
     rows = _metrics(store, sweep_id, "chamfer_sq")
     by: dict[str, dict[str, list[float]]] = {}
-    for exp, trial, variant, tid, val in rows:
+    for exp, trial, variant, _tid, val in rows:
         mat = _material(store, exp, trial)
         by.setdefault(mat, {}).setdefault(variant, []).append(val)
     paper = {"metal": "72.62%", "plastic": "81.03%", "wood": "69.47%", "fabric": "68.47%", "drywall": "42.38%"}
