@@ -32,6 +32,7 @@ import os
 import shutil
 import time
 import zipfile
+from concurrent.futures import ThreadPoolExecutor
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
@@ -271,15 +272,18 @@ class Store:
             if done and entry is not None and self._sources_match(entry, cell, plan.base):
                 report.skipped.append(cell.key)
                 continue
-            sources = [_source_info(p, plan.base, with_hash=True) for p in cell.sources]
             if done and entry is not None:
                 raise StoreError(
-                    f"cell {cell.key!r}: source {sources[0]['path']!r} changed since it was ingested; "
+                    f"cell {cell.key!r}: source {entry['sources'][0]['path']!r} changed since it was ingested; "
                     f"re-run with --overwrite to replace the experiment"
                 )
             if done:  # captured without a ledger entry cannot happen in our protocol; redo it
                 captured[cell.index] = False
-            plan.write_cell(group, cell, fault)
+            # sha256 of the sources runs beside the data writes (hashlib releases the GIL)
+            with ThreadPoolExecutor(max_workers=1) as hasher:
+                hashed = hasher.submit(lambda c=cell: [_source_info(p, plan.base, with_hash=True) for p in c.sources])
+                plan.write_cell(group, cell, fault)
+                sources = hashed.result()
             fault(f"cell-data:{cell.key}")
             self.loc.write_json(
                 {"cell": cell.key, "capture_index": cell.capture_index, "sources": sources, "ingested_utc": _now()},
@@ -561,7 +565,8 @@ class _Plan:
 
     def write_template(self, zstore, fault) -> None:
         ds = self.template()
-        enc = {"iq": {"fill_value": complex(np.nan, np.nan)}}
+        # zstd level 1: IQ from int16 ADCs compresses ~1.5-2x; higher levels cost speed for little gain.
+        enc = {"iq": {"fill_value": complex(np.nan, np.nan), "compressors": [zarr.codecs.ZstdCodec(level=1)]}}
         for name in ("radar", "trial", "xy", "radar_model", "pose", "orientation"):
             if name in ds.variables:
                 enc[name] = {"chunks": (ds[name].size,)}
@@ -573,14 +578,20 @@ class _Plan:
         idx = cell.index
         iq = group["iq"]
         n = part.n_frame if self.kind == "fmcw" else part.n_slow_time
-        for start in range(0, n, self.frame_chunk):
-            stop = min(start + self.frame_chunk, n)
-            block = np.asarray(cell.reader.read(part, start, stop), np.complex64)
-            if self.kind == "fmcw":
-                iq[(*idx, slice(None), slice(start, stop))] = block
-            else:
-                iq[(*idx, slice(start, stop))] = block
-            fault(f"cell-block:{cell.key}")
+        # Read/convert block k+1 while block k is compressed and written (both release the GIL).
+        with ThreadPoolExecutor(max_workers=1) as pool:
+            pending = None
+            for start in range(0, n, self.frame_chunk):
+                stop = min(start + self.frame_chunk, n)
+                block = np.asarray(cell.reader.read(part, start, stop), np.complex64)
+                where = (*idx, slice(None), slice(start, stop)) if self.kind == "fmcw" else (*idx, slice(start, stop))
+                if pending is not None:
+                    pending.result()
+                    fault(f"cell-block:{cell.key}")
+                pending = pool.submit(iq.__setitem__, where, block)
+            if pending is not None:
+                pending.result()
+                fault(f"cell-block:{cell.key}")
         if n < self.n_frame:  # a shorter cell: clear what an earlier partial run may have left
             tail = (*idx, slice(None), slice(n, None)) if self.kind == "fmcw" else (*idx, slice(n, None))
             iq[tail] = np.complex64(np.nan + 1j * np.nan)

@@ -1,0 +1,551 @@
+"""Hydra: sequential single-, double- and triple-bounce detection (MobiCom 2024, section 4.3).
+
+Entry point: :func:`hydra_localize` on one capture cell of the SPEC section 3
+FMCW dataset, with every option in :class:`HydraParams`.
+
+Pipeline (per TX configuration = transmit beam ``w_TX``; section 4.3.7):
+
+1. **Single bounce** (4.3.1): ``|sigma_p|^2`` from eq. (4) over +-``fov_deg``,
+   OS-CFAR, threshold ``0.5 x max TCR``, one detection per connected region,
+   then *ghost zeroing*: of detections within ``ghost_azimuth_tol_deg`` of
+   each other in azimuth only the nearest in range is kept.
+2. **Double bounce** (4.3.2): ``(1/|S1|) sum_{p in S1} |sigma_{p;p'}|`` from
+   eq. (9) over +-``fov_deg``; ``p'`` is excluded within
+   ``exclusion_radius_m`` of every S1 point and inside the beam's TX main
+   lobe (from the first nulls of the beam pattern, plus
+   ``mainlobe_margin_deg``).  Excluded cells are not evaluated and are left
+   out of the CFAR training cells.
+3. **Triple bounce** (4.3.3): ``(1/|S1 x S2'|) sum |sigma_{p;p'';p'}|`` from
+   eq. (10) over 360 deg; ``p''`` excluded near S1 and S2.
+4. The detection set of every stage is the union over beams (detections
+   closer than ``merge_radius_m`` merged, the strongest kept), capped at the
+   ``cap`` strongest by TCR (the paper's ``|S_n| <= 6``), and is the anchor
+   set of the next stage.
+
+Interpretations and additions, written down:
+
+* Anchors per beam: a beam uses the anchors it illuminates, i.e. whose
+  far-field TX gain is within ``anchor_min_gain_db`` of the beam's peak (for
+  one beam with a 2-lambda TX array this includes the grating lobes).
+  Averaging over anchors a beam does not illuminate would only add noise.
+* Triple-bounce receive anchors: ``S2' = S1 u S2`` by default
+  (``triple_rx_anchors="s1+s2"``).  Section 5.2 / Fig. 11 counts the path
+  radar -> C1 -> C3 -> C1 -> radar (``p' = p``, allowed by eq. 8's note),
+  which ``S1 x S2`` alone would not contain; ``"s2"`` gives the literal
+  ``S1 x S2``.
+* Further leakage suppression (the issue allows it), generalising
+  "p' not in S1": the returns of objects already found spread along their
+  iso-delay contours in the next stage's map, because that map resolves
+  only range (triple) or range and receive angle (double).  In the
+  double-bounce map of anchor ``p`` a known object ``q`` in S1 (``q = p``:
+  the anchor's own single-bounce return, on the segment radar - p) lands
+  where ``|p - p'| + |p'| = |p - q| + |q|``; in the triple-bounce map of pair
+  ``(p, p')`` a known ``q`` in S1 u S2 (e.g. the circle of radar -> C1 -> C2
+  -> C1 -> radar around C1, or the double-bounce return of S2 on the
+  segment p - p') lands where ``|p - p''| + |p'' - p'| = |p - q| + |q - p'|``.
+  Cells within ``iso_delay_exclusion_m`` (path length, default 0.3 m: the
+  half-width of the Hann-windowed range main lobe, 2 c / B, of a 2 GHz
+  chirp) of such a contour are excluded.
+* Receive-sidelobe suppression (double bounce): the map resolves angle with
+  the receive array only, and the cascade's receive array is sparse
+  (SPEC section 1), so a strong double-bounce object repeats at the receive
+  pattern's sidelobes (about 9-10 deg away) along its ellipse.  A detection
+  whose power is below ``rx_sidelobe_factor`` (default 2, +3 dB of margin)
+  times the far-field receive sidelobe level of a stronger detection at
+  that angular offset is dropped (``0`` switches this off).
+* Power floor: a cell is a candidate only when its power is within
+  ``power_floor_db`` (default -6 dB) of the map's strongest cell, and the
+  ``0.5 x max TCR`` threshold is taken over the candidates.  Without it the
+  TCR favours weak higher-order ghosts in empty regions (median clutter at
+  the noise floor) over the wanted peak, whose neighbourhood holds its own
+  receive-array sidelobes.  ``power_floor_db=-300`` gives the paper's plain
+  rule.
+* Window: the IF vectors are Hann-windowed by default (``window``): the
+  range sidelobes of a rectangular window (-13 dB, decaying as 1/k) of the
+  single-bounce returns, 30-40 dB above triple-bounce paths, otherwise
+  swamp the triple-bounce map.  The maps are then the SPEC section 1 sums
+  of the windowed vector ``h[n] y[n]``; ``window="none"`` gives the plain
+  sum of SPEC section 1.
+* Background: with an empty-scene capture the multi-bounce stages use
+  background-subtracted data (``background_stages``), as the paper does for
+  Fig. 10; stage 1 keeps the raw data so the reflectors stay visible as
+  anchors.
+* Merging: detections of one stage closer than ``merge_radius_m`` (default
+  0.5 m) are one object (over beams and within a beam).
+* Baseline (section 5.1): single-bounce detections of eq. (4) over main and
+  side lobes, with ghost zeroing but without the cap, variant ``baseline``.
+* TCR maps of several beams are combined by the per-cell maximum.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+from typing import Literal
+
+import numba as nb
+import numpy as np
+import pydantic
+import xarray as xr
+
+from radarflow.ops import metrics as _metrics
+from radarflow.ops.cfar import clutter_map, peaks, tcr_map, threshold_mask
+from radarflow.ops.detections import AlgorithmResult, Detection
+from radarflow.ops.multibounce import Chirp, Elements, PolarGrid, double_bounce, single_bounce, triple_bounce
+from radarflow.ops.range import cell_if_vectors
+from radarflow.schemas.conventions import C, centre_frequency_hz, local_to_global
+
+VARIANTS: dict[str, int] = {"single-bounce": 1, "double-bounce": 2, "triple-bounce": 3}
+BASELINE = "baseline"
+
+
+class HydraParams(pydantic.BaseModel, extra="forbid"):
+    """Every option of :func:`hydra_localize`, with the paper's values as defaults."""
+
+    range_min_m: float = pydantic.Field(0.3, gt=0)
+    range_max_m: float = pydantic.Field(8.0, gt=0)
+    range_step_m: float = pydantic.Field(0.06, gt=0)
+    azimuth_step_deg: float = pydantic.Field(1.0, gt=0, le=10)
+    fov_deg: float = pydantic.Field(90.0, gt=0, le=180, description="single/double maps cover +-fov_deg")
+    window: Literal["none", "hann", "hamming", "blackman"] = "hann"
+    cfar_window: int = 17
+    cfar_guard: int = 7
+    cfar_threshold: float = pydantic.Field(0.5, gt=0, le=1)
+    cfar_scale: Literal["linear", "db"] = "linear"
+    power_floor_db: float = pydantic.Field(-6.0, le=0)
+    max_order: int = pydantic.Field(3, ge=1, le=3)
+    cap: int = pydantic.Field(6, ge=1)
+    ghost_azimuth_tol_deg: float = pydantic.Field(1.0, ge=0)
+    exclusion_radius_m: float = pydantic.Field(0.3, ge=0)
+    mainlobe_margin_deg: float = pydantic.Field(0.0, ge=0)
+    anchor_min_gain_db: float = pydantic.Field(-6.0, le=0)
+    merge_radius_m: float = pydantic.Field(0.5, ge=0)
+    rx_sidelobe_factor: float = pydantic.Field(2.0, ge=0)
+    iso_delay_exclusion_m: float = pydantic.Field(0.3, ge=0)
+    triple_rx_anchors: Literal["s1+s2", "s2"] = "s1+s2"
+    use_background: bool = True
+    background_stages: Literal["multi-bounce", "all"] = "multi-bounce"
+    tx_configs: list[int] | None = None
+    method: Literal["fast", "exact"] = "fast"
+    upsample: int = pydantic.Field(8, ge=2, le=64)
+
+    @pydantic.model_validator(mode="after")
+    def _ranges(self) -> HydraParams:
+        if self.range_max_m <= self.range_min_m:
+            raise ValueError(f"range_max_m={self.range_max_m!r} must exceed range_min_m={self.range_min_m!r}")
+        if self.cfar_window % 2 != 1 or self.cfar_guard % 2 != 1 or not 1 <= self.cfar_guard < self.cfar_window:
+            raise ValueError(
+                f"cfar_window={self.cfar_window!r}, cfar_guard={self.cfar_guard!r}: both odd, 1 <= guard < window"
+            )
+        return self
+
+
+@dataclass
+class _Det:
+    """A detection in the radar-local frame."""
+
+    xy: np.ndarray
+    tcr: float
+    azimuth_deg: float
+    range_m: float
+    power: float = 0.0
+
+
+@dataclass
+class _Beam:
+    config: int
+    weights: np.ndarray
+    chirp: Chirp
+    wavelength_m: float
+    mainlobe_deg: tuple[float, float]
+    peak_gain: float
+
+
+# ----------------------------------------------------------------------------- geometry helpers
+
+
+def beam_pattern(weights: np.ndarray, tx_pos: np.ndarray, wavelength_m: float, azimuth_deg: np.ndarray) -> np.ndarray:
+    """Far-field TX amplitude pattern ``|sum_t w_t exp(-j 2 pi (x_t cos a + y_t sin a) / lambda)|``.
+
+    Examples
+    --------
+    >>> pos = np.array([[0.0, 0.0], [0.0, 0.002]])
+    >>> beam_pattern(np.ones(2), pos, 0.004, np.array([0.0, 90.0])).round(6)
+    array([2., 0.])
+    """
+    a = np.deg2rad(np.asarray(azimuth_deg, float))
+    proj = tx_pos[:, 0, None] * np.cos(a)[None] + tx_pos[:, 1, None] * np.sin(a)[None]
+    return np.abs(np.asarray(weights, complex) @ np.exp(-2j * np.pi * proj / wavelength_m))
+
+
+def mainlobe(weights: np.ndarray, tx_pos: np.ndarray, wavelength_m: float,
+             beam_azimuth_deg: float | None = None) -> tuple[float, float]:
+    """Azimuth interval (deg) between the first nulls around the beam's peak (or ``beam_azimuth_deg``)."""
+    az = np.arange(-90.0, 90.0001, 0.1)
+    g = beam_pattern(weights, tx_pos, wavelength_m, az)
+    if beam_azimuth_deg is None:  # of equal grating lobes the one nearest boresight
+        top = np.flatnonzero(g >= g.max() * (1 - 1e-9))
+        i = int(top[np.argmin(np.abs(az[top]))])
+    else:
+        near = np.abs(az - beam_azimuth_deg) <= 5.0
+        i = int(np.flatnonzero(near)[np.argmax(g[near])])
+    lo = i
+    while lo > 0 and g[lo - 1] < g[lo]:
+        lo -= 1
+    hi = i
+    while hi < len(g) - 1 and g[hi + 1] < g[hi]:
+        hi += 1
+    return float(az[lo]), float(az[hi])
+
+
+def _beams(cell: xr.Dataset, params: HydraParams, elements: Elements) -> list[_Beam]:
+    w_all = np.asarray(cell["tx_weights"].transpose("tx_config", "tx").values, complex)
+    configs = list(range(w_all.shape[0])) if params.tx_configs is None else list(params.tx_configs)
+    bad = [c for c in configs if not 0 <= c < w_all.shape[0]]
+    if bad:
+        raise ValueError(f"tx_configs {bad!r} do not exist; the cell has tx_config 0..{w_all.shape[0] - 1}")
+    n_s = cell.sizes["sample"]
+    s, fs, t_adc = (float(cell[v]) for v in ("slope_hz_per_s", "sample_rate_hz", "adc_start_s"))
+    f0s = np.atleast_1d(np.asarray(cell["start_freq_hz"].values, float))
+    beam_az = np.asarray(cell["beam_azimuth_deg"].values, float) if "beam_azimuth_deg" in cell else None
+    beams = []
+    for c in configs:
+        if not np.any(np.abs(w_all[c]) > 0):
+            continue
+        f0 = float(f0s[c] if f0s.size > 1 else f0s[0])
+        lam = C / centre_frequency_hz(f0, s, t_adc, n_s, fs)
+        ml = mainlobe(w_all[c], elements.tx_pos, lam, None if beam_az is None else float(beam_az[c]))
+        peak = float(beam_pattern(w_all[c], elements.tx_pos, lam, np.arange(-90.0, 90.01, 0.1)).max())
+        beams.append(_Beam(c, w_all[c], Chirp(f0, s, fs, t_adc, n_s), lam, ml, peak))
+    if not beams:
+        raise ValueError(f"no transmitting configuration among tx_configs {configs!r} (all weights zero)")
+    return beams
+
+
+def _grid(params: HydraParams) -> tuple[PolarGrid, np.ndarray]:
+    n_az = int(round(360.0 / params.azimuth_step_deg))
+    az = -180.0 + params.azimuth_step_deg * np.arange(n_az)
+    rg = PolarGrid.regular(params.range_min_m, params.range_max_m, params.range_step_m, 0, 0, 1).range_m
+    grid = PolarGrid(rg, az)
+    fov_cols = np.abs(az) <= params.fov_deg + 1e-9
+    return grid, fov_cols
+
+
+# ----------------------------------------------------------------------------- detection helpers
+
+
+def _detect(power: np.ndarray, valid: np.ndarray, params: HydraParams, wrap: bool,
+            grid: PolarGrid, cols: np.ndarray) -> tuple[np.ndarray, list[_Det]]:
+    clutter = clutter_map(power, window=params.cfar_window, guard=params.cfar_guard, wrap=wrap, valid=valid)
+    tcr = tcr_map(np.where(valid, power, np.nan), clutter, scale=params.cfar_scale)
+    top = np.max(power[valid]) if valid.any() else 0.0
+    strong = valid & (power >= top * 10 ** (params.power_floor_db / 10))
+    mask = threshold_mask(np.where(strong, tcr, np.nan), params.cfar_threshold)
+    az = grid.azimuth_deg[cols]
+    xy = grid.xy()[:, cols]
+    dets = [_Det(xy[i, j], t, float(az[j]), float(grid.range_m[i]), float(power[i, j]))
+            for i, j, t in peaks(tcr, mask, wrap=wrap)]
+    return tcr, dets
+
+
+def _rx_sidelobe_filter(dets: list[_Det], rx_pos: np.ndarray, wavelength_m: float, factor: float) -> list[_Det]:
+    """Drop detections weaker than ``factor`` x what the receive array's sidelobe of a stronger one gives.
+
+    The double-bounce map has receive-only angular resolution (eq. 9), and the
+    cascade's receive array is sparse, so a strong double-bounce object
+    repeats at the receive pattern's high sidelobes along its iso-delay
+    ellipse.  Far-field receive power pattern ``|AF(sin a - sin b)|^2 / R^2``.
+    """
+    kept: list[_Det] = []
+    for d in sorted(dets, key=lambda d: -d.power):
+        ghost = False
+        for k in kept:
+            du = np.sin(np.deg2rad(d.azimuth_deg)) - np.sin(np.deg2rad(k.azimuth_deg))
+            g = abs(np.exp(2j * np.pi * rx_pos[:, 1] * du / wavelength_m).sum()) ** 2 / len(rx_pos) ** 2
+            if d.power < factor * g * k.power:
+                ghost = True
+                break
+        if not ghost:
+            kept.append(d)
+    return kept
+
+
+def _ghost_zero(dets: list[_Det], tol_deg: float) -> list[_Det]:
+    """Keep, per azimuth (within ``tol_deg``), only the nearest detection (section 4.3.1)."""
+    kept: list[_Det] = []
+    for d in sorted(dets, key=lambda d: d.range_m):
+        if all(abs((d.azimuth_deg - k.azimuth_deg + 180) % 360 - 180) > tol_deg for k in kept):
+            kept.append(d)
+    return kept
+
+
+def _merge(dets: list[_Det], radius_m: float, cap: int | None) -> list[_Det]:
+    """Union over beams: strongest first, drop any within ``radius_m`` of a kept one, keep ``cap``."""
+    kept: list[_Det] = []
+    kept_xy = np.empty((0, 2))
+    for d in sorted(dets, key=lambda d: -d.tcr):
+        if cap is not None and len(kept) >= cap:
+            break
+        if not len(kept_xy) or np.min(np.hypot(*(kept_xy - d.xy).T)) > radius_m:
+            kept.append(d)
+            kept_xy = np.vstack([kept_xy, d.xy])
+    return kept
+
+
+def _far_from(xy: np.ndarray, points: list[np.ndarray], radius_m: float) -> np.ndarray:
+    ok = np.ones(xy.shape[:-1], bool)
+    for p in points:
+        ok &= np.hypot(xy[..., 0] - p[0], xy[..., 1] - p[1]) >= radius_m
+    return ok
+
+
+@nb.njit(parallel=True, cache=True)
+def _iso_delay_kernel(px, py, pa, pb, known, delta, out):
+    for i in nb.prange(px.size):
+        ok = True
+        for k in range(pa.shape[0]):
+            b = math.hypot(px[i] - pa[k, 0], py[i] - pa[k, 1]) + math.hypot(px[i] - pb[k, 0], py[i] - pb[k, 1])
+            for q in range(known.shape[1]):
+                if abs(b - known[k, q]) < delta:
+                    ok = False
+            if not ok:
+                break
+        out[i] = ok
+
+
+def _iso_delay_ok(xy: np.ndarray, pa: np.ndarray, pb: np.ndarray, known: np.ndarray, delta: float) -> np.ndarray:
+    """Cells ``x`` with ``| |a_k - x| + |x - b_k| - known[k, q] | >= delta`` for every anchor pair k and known q."""
+    flat = xy.reshape(-1, 2)
+    out = np.empty(len(flat), bool)
+    _iso_delay_kernel(np.ascontiguousarray(flat[:, 0]), np.ascontiguousarray(flat[:, 1]), np.asarray(pa, float),
+                      np.asarray(pb, float), np.asarray(known, float).reshape(len(pa), -1), float(delta), out)
+    return out.reshape(xy.shape[:-1])
+
+
+def _illuminated(beam: _Beam, anchors: list[_Det], tx_pos: np.ndarray, min_gain_db: float) -> list[_Det]:
+    if not anchors:
+        return []
+    peak = beam.peak_gain
+    g = beam_pattern(beam.weights, tx_pos, beam.wavelength_m, np.array([a.azimuth_deg for a in anchors]))
+    return [a for a, gi in zip(anchors, g) if 20 * np.log10(max(gi, 1e-300) / peak) >= min_gain_db]
+
+
+# ----------------------------------------------------------------------------- the stages
+
+
+def _stage_single(ys, beams, elements, grid, cols, params):
+    xy = grid.xy()[:, cols]
+    valid = np.ones(xy.shape[:-1], bool)
+    tcrs, dets = [], []
+    for b in beams:
+        sigma = single_bounce(ys[b.config], b.weights, elements, b.chirp, xy, method=params.method,
+                              upsample=params.upsample)
+        power = np.abs(sigma) ** 2
+        tcr, d = _detect(power, valid, params, params.fov_deg >= 180, grid, cols)
+        tcrs.append((tcr, power))
+        dets += _ghost_zero(d, params.ghost_azimuth_tol_deg)
+    return tcrs, dets
+
+
+def _stage_double(ym, beams, elements, grid, cols, params, s1):
+    xy = grid.xy()[:, cols]
+    az = grid.azimuth_deg[cols]
+    tcrs, dets = [], []
+    for b in beams:
+        anchors = _illuminated(b, s1, elements.tx_pos, params.anchor_min_gain_db)
+        if not anchors:
+            continue
+        lo, hi = b.mainlobe_deg
+        outside = (az < lo - params.mainlobe_margin_deg) | (az > hi + params.mainlobe_margin_deg)
+        valid = _far_from(xy, [a.xy for a in s1], params.exclusion_radius_m) & outside[None, :]
+        origin = np.zeros(2)
+        known = np.array([[np.hypot(*(a.xy - q.xy)) + np.hypot(*q.xy) for q in s1] for a in anchors])
+        valid &= _iso_delay_ok(xy, np.array([a.xy for a in anchors]), np.tile(origin, (len(anchors), 1)), known,
+                               params.iso_delay_exclusion_m)
+        power = np.full(valid.shape, np.nan)
+        if valid.any():
+            mag = double_bounce(ym[b.config], b.weights, elements, b.chirp, xy[valid],
+                                np.array([a.xy for a in anchors]), method=params.method,
+                                upsample=params.upsample, average=True)
+            power[valid] = mag**2
+        tcr, d = _detect(np.nan_to_num(power), valid, params, params.fov_deg >= 180, grid, cols)
+        tcrs.append((tcr, power))
+        if params.rx_sidelobe_factor > 0:
+            d = _rx_sidelobe_filter(d, elements.rx_pos, b.wavelength_m, params.rx_sidelobe_factor)
+        dets += d
+    return tcrs, dets
+
+
+def _stage_triple(ym, beams, elements, grid, params, s1, s2):
+    xy = grid.xy()
+    cols = np.ones(len(grid.azimuth_deg), bool)
+    rx_side = s2 + s1 if params.triple_rx_anchors == "s1+s2" else s2
+    tcrs, dets = [], []
+    for b in beams:
+        tx_side = _illuminated(b, s1, elements.tx_pos, params.anchor_min_gain_db)
+        pairs = [(p.xy, q.xy) for p in tx_side for q in rx_side]
+        if not pairs:
+            continue
+        valid = _far_from(xy, [a.xy for a in s1 + s2], params.exclusion_radius_m)
+        known = np.array([[np.hypot(*(p - k.xy)) + np.hypot(*(k.xy - q)) for k in s1 + s2] for p, q in pairs])
+        valid &= _iso_delay_ok(xy, np.array([p for p, _ in pairs]), np.array([q for _, q in pairs]), known,
+                               params.iso_delay_exclusion_m)
+        power = np.full(valid.shape, np.nan)
+        if valid.any():
+            mag = triple_bounce(ym[b.config], b.weights, elements, b.chirp, xy[valid], np.array(pairs),
+                                method=params.method, upsample=params.upsample, average=True)
+            power[valid] = mag**2
+        tcr, d = _detect(np.nan_to_num(power), valid, params, True, grid, cols)
+        tcrs.append((tcr, power))
+        dets += d
+    return tcrs, dets
+
+
+def _combine(tcrs, shape, cols) -> tuple[np.ndarray, np.ndarray]:
+    tcr_full = np.full(shape, np.nan)
+    pow_full = np.full(shape, np.nan)
+    if tcrs:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN cells stay NaN
+            tcr_full[:, cols] = np.nanmax(np.stack([t for t, _ in tcrs]), axis=0)
+            pow_full[:, cols] = np.nanmax(np.stack([p for _, p in tcrs]), axis=0)
+    return tcr_full, pow_full
+
+
+def hydra_localize(cell: xr.Dataset, params: HydraParams, *, background: xr.Dataset | None = None) -> AlgorithmResult:
+    """Hydra's sequential multi-bounce localisation of one capture cell.
+
+    Parameters
+    ----------
+    cell : Dataset
+        ``ds.sel(radar=r, pose=p, orientation=o, trial=t)`` of the SPEC
+        section 3 FMCW dataset (numpy or dask backed): ``iq(tx_config, frame,
+        chirp, rx, sample)``, ``frame_valid``, ``tx_weights``, ``tx_pos``,
+        ``rx_pos``, chirp variables, ``pose_xy``, ``pose_yaw_deg`` and the
+        ``orientation`` coordinate (added to the yaw).
+    params : HydraParams
+    background : Dataset, optional
+        The empty-scene cell of the same radar, pose and orientation.
+
+    Returns
+    -------
+    AlgorithmResult
+        ``detections`` in the global frame, variants ``single-bounce``,
+        ``double-bounce``, ``triple-bounce`` (each detection once, by the
+        stage that found it) and ``baseline``; ``maps`` with
+        ``tcr_<variant>`` and ``power_<variant>`` (range, azimuth) on the
+        full-circle grid, NaN where a stage did not evaluate; ``extra`` with
+        the local-frame detection sets.
+
+    Notes
+    -----
+    Section 4.3, eqs. (4), (9), (10); see the module docstring for every
+    interpretation.
+    """
+    elements = Elements(np.asarray(cell["tx_pos"].transpose("tx", "xy").values, float),
+                        np.asarray(cell["rx_pos"].transpose("rx", "xy").values, float))
+    beams = _beams(cell, params, elements)
+    y, y_bg = cell_if_vectors(cell, window=params.window, background=background if params.use_background else None)
+    ym = y if y_bg is None else y - y_bg
+    ys = ym if (y_bg is not None and params.background_stages == "all") else y
+    grid, fov_cols = _grid(params)
+    shape = grid.shape
+
+    tcr1, d1 = _stage_single(ys, beams, elements, grid, fov_cols, params)
+    baseline = _merge(d1, params.merge_radius_m, None)
+    s1 = _merge(d1, params.merge_radius_m, params.cap)
+    maps = {"single-bounce": _combine(tcr1, shape, fov_cols)}
+    s2: list[_Det] = []
+    s3: list[_Det] = []
+    if params.max_order >= 2 and s1:
+        tcr2, d2 = _stage_double(ym, beams, elements, grid, fov_cols, params, s1)
+        s2 = _merge(d2, params.merge_radius_m, params.cap)
+        maps["double-bounce"] = _combine(tcr2, shape, fov_cols)
+    if params.max_order >= 3 and s1 and (s2 or params.triple_rx_anchors == "s1+s2"):
+        tcr3, d3 = _stage_triple(ym, beams, elements, grid, params, s1, s2)
+        s3 = _merge(d3, params.merge_radius_m, params.cap)
+        maps["triple-bounce"] = _combine(tcr3, shape, np.ones(shape[1], bool))
+    for name in list(VARIANTS)[: params.max_order]:
+        maps.setdefault(name, (np.full(shape, np.nan), np.full(shape, np.nan)))
+
+    pose_xy = np.asarray(cell["pose_xy"].values, float).reshape(2)
+    yaw = float(cell["pose_yaw_deg"]) + float(cell["orientation"]) if "orientation" in cell.coords else float(
+        cell["pose_yaw_deg"])
+    unit = "dB" if params.cfar_scale == "db" else "1"
+
+    def to_det(d: _Det, variant: str, order: int) -> Detection:
+        g = local_to_global(d.xy[None], pose_xy, yaw)[0]
+        return Detection(variant, float(g[0]), float(g[1]), float(d.tcr), unit, order)
+
+    dets = [to_det(d, "single-bounce", 1) for d in s1]
+    dets += [to_det(d, "double-bounce", 2) for d in s2]
+    dets += [to_det(d, "triple-bounce", 3) for d in s3]
+    dets += [to_det(d, BASELINE, 1) for d in baseline]
+    ds = _maps_dataset(maps, grid, unit, pose_xy, yaw, params)
+    extra = {"local": {"S1": [d.xy.tolist() for d in s1], "S2": [d.xy.tolist() for d in s2],
+                       "S3": [d.xy.tolist() for d in s3]},
+             "beams": [b.config for b in beams], "mainlobe_deg": [b.mainlobe_deg for b in beams]}
+    return AlgorithmResult(dets, ds, extra)
+
+
+def _maps_dataset(maps, grid: PolarGrid, unit: str, pose_xy, yaw: float, params: HydraParams) -> xr.Dataset:
+    data = {}
+    for name, (tcr, power) in maps.items():
+        key = name.replace("-", "_")
+        data[f"tcr_{key}"] = (("range", "azimuth"), tcr.astype(np.float32),
+                              {"units": unit, "long_name": f"{name} OS-CFAR target-to-clutter ratio"})
+        data[f"power_{key}"] = (("range", "azimuth"), power.astype(np.float32),
+                                {"units": "1", "long_name": f"{name} matched-filter power |sigma|^2"})
+    return xr.Dataset(
+        data,
+        coords={
+            "range_m": ("range", grid.range_m, {"units": "m", "long_name": "range from the radar reference point"}),
+            "azimuth_deg": ("azimuth", grid.azimuth_deg,
+                            {"units": "degree", "long_name": "azimuth, radar-local, CCW from boresight"}),
+        },
+        attrs={"pose_x_m": float(pose_xy[0]), "pose_y_m": float(pose_xy[1]), "yaw_deg": float(yaw),
+               "cfar_scale": params.cfar_scale, "method": params.method},
+    )
+
+
+# ----------------------------------------------------------------------------- metrics (SPEC section 4)
+
+
+def hydra_metrics(result: AlgorithmResult, truth_objects: list[dict], *, radius_m: float = 0.3,
+                  beyond_fov: bool | None = None) -> list[dict]:
+    """Per-variant metric rows: ``localization_error`` per target, ``detections``, precision/recall.
+
+    For Hydra variant X the detection set is every Hydra detection of order
+    <= X's order (SPEC section 4); ``baseline`` uses its own detections.
+    Targets are the truth objects with ``role == target`` (optionally only the
+    ``beyond_fov`` ones).  Rows are dicts with ``variant, metric, value,
+    unit, target_id`` (``target_id`` None for the set-level metrics).
+
+    Examples
+    --------
+    >>> res = AlgorithmResult([Detection("single-bounce", 0.0, 1.0, 5.0, "1", 1)], xr.Dataset())
+    >>> rows = hydra_metrics(res, [{"id": "h", "kind": "human", "x": 0.0, "y": 1.2}])
+    >>> [(r["metric"], round(r["value"], 3)) for r in rows if r["variant"] == "single-bounce"][:2]
+    [('localization_error', 0.2), ('detections', 1.0)]
+    """
+    tg = _metrics.targets(truth_objects, beyond_fov=beyond_fov)
+    outlines = [_metrics.outline_points(o) for o in tg]
+    rows: list[dict] = []
+    sets = {v: [d for d in result.detections if d.variant in VARIANTS and (d.order or 0) <= k]
+            for v, k in VARIANTS.items()}
+    sets[BASELINE] = result.by_variant(BASELINE)
+    for variant, dets in sets.items():
+        xy = np.array([[d.x_m, d.y_m] for d in dets], float).reshape(-1, 2)
+        for obj, pts in zip(tg, outlines):
+            rows.append(dict(variant=variant, metric="localization_error",
+                             value=_metrics.localization_error(pts, xy), unit="m", target_id=str(obj.get("id"))))
+        rows.append(dict(variant=variant, metric="detections", value=float(len(xy)), unit="1", target_id=None))
+        prec, rec = _metrics.precision_recall(outlines, xy, radius_m=radius_m)
+        tag = f"{radius_m:g}".replace(".", "p")
+        rows.append(dict(variant=variant, metric=f"precision_{tag}", value=prec, unit="1", target_id=None))
+        rows.append(dict(variant=variant, metric=f"recall_{tag}", value=rec, unit="1", target_id=None))
+    return rows
+
+
+__all__ = ["HydraParams", "hydra_localize", "hydra_metrics", "beam_pattern", "mainlobe"]

@@ -1,0 +1,691 @@
+"""Single-, double- and triple-bounce matched filters (Hydra eqs. 4, 9, 10).
+
+All three estimators are the SPEC section 1 matched filter of a hypothesised
+propagation path, summed over receivers and combined over transmitters with
+the known TX weights::
+
+    sigma(path) = (1 / W) sum_r sum_n y[r, n] conj( sum_t w_t model_n(L_tr) )
+
+with ``model_n(L) = exp(+j 2 pi (f_n tau - S tau^2 / 2))``, ``tau = L / c``
+and the exact per-element path lengths (near field, no far-field steering
+vectors):
+
+* single bounce (eq. 4), pixel ``p``:      ``L_tr = |tx_t - p| + |p - rx_r|``
+* double bounce (eq. 9), anchor ``a``:     ``L_tr = |tx_t - a| + |a - p| + |p - rx_r|``
+* triple bounce (eq. 10), anchors ``a, b``: ``L_tr = |tx_t - a| + |a - p| + |p - b| + |b - rx_r|``
+
+(``a`` in S1 is the transmit-side anchor, ``b`` the receive-side anchor, ``p``
+the pixel.)  The sum over ``t`` of ``w_t model(L_tr)`` is the near-field form
+of the paper's ``a_TX^T(theta_p) w_TX e^{-j omega d / c}`` and the sum over
+``r`` its receive beamformer; the paper's ``exp(+j omega d / c)`` estimators
+are conjugated because its data model has the opposite sign (SPEC section 1).
+No ``1 / R`` or array-gain normalisation is applied.
+
+Two implementations of every estimator:
+
+* ``method="exact"``: the direct per-frequency sum, evaluated in float64 by
+  Horner's rule (``sum_n y[n] z^n`` with ``z = exp(-j 2 pi S tau / fs)``, an
+  exact rewrite of the sum) for every (point, anchor, t, r).
+* ``method="fast"``: zero-padded range FFT (upsampling ``U``, default 8), a
+  band-centre carrier reference and 4-tap Keys cubic interpolation of the
+  range profiles (``/work/shared/reference/performance.md`` section 1).  For
+  double and triple bounce the fixed legs are folded into the profiles before
+  the FFT ("pre-filtering"), so per pixel the double bounce needs one profile
+  look-up per (anchor, rx) and the triple bounce one per anchor pair instead
+  of one per (anchor, tx, rx).  The chirp term ``S tau^2 / 2`` couples the
+  legs; its coupling is handled to first order in the element offsets (and
+  second order for the receive array of the double bounce), which leaves
+  phase errors below 1e-4 rad for paths of up to 50 m and apertures of
+  10 cm at 100 MHz/us.  Fast and exact agree to about 2e-4 of the map peak.
+
+Notes
+-----
+Hydra (Mehrotra et al., MobiCom 2024) eqs. (4), (9), (10).  Interpretations:
+the paper writes far-field steering vectors; we use exact near-field element
+distances, as SPEC section 1 asks.  Points may lie anywhere, including behind
+the radar (triple bounce covers 360 deg).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numba as nb
+import numpy as np
+
+from radarflow.schemas.conventions import C, fmcw_model
+
+Method = Literal["fast", "exact"]
+METHODS: tuple[str, ...] = ("fast", "exact")
+_OFF = 2  # table offset: the cubic taps of bin i are table[i - 1 + _OFF .. i + 2 + _OFF]
+_BLOCK = 256  # pixels per parallel job in the fast kernels
+_EXACT_BLOCK = 16
+
+
+@dataclass(frozen=True)
+class Chirp:
+    """FMCW chirp parameters of one TX configuration (SPEC section 3 names).
+
+    Attributes
+    ----------
+    start_freq_hz, slope_hz_per_s, sample_rate_hz, adc_start_s : float
+        ``f0`` (Hz), ``S`` (Hz/s), complex ``fs`` (Hz), ``t_adc`` (s).
+    n_sample : int
+        Samples per chirp ``W``.
+    """
+
+    start_freq_hz: float
+    slope_hz_per_s: float
+    sample_rate_hz: float
+    adc_start_s: float
+    n_sample: int
+
+    @property
+    def first_freq_hz(self) -> float:
+        """``f_0 + S t_adc``: frequency of sample 0."""
+        return self.start_freq_hz + self.slope_hz_per_s * self.adc_start_s
+
+    @property
+    def ref_freq_hz(self) -> float:
+        """Frequency of the band centre ``n_c = (W - 1) / 2`` (the fast kernels' carrier)."""
+        return self.first_freq_hz + self.slope_hz_per_s * (self.n_sample - 1) / 2 / self.sample_rate_hz
+
+    def sample_times(self) -> np.ndarray:
+        """``t_n = t_adc + n / fs`` (s), shape (W,)."""
+        return self.adc_start_s + np.arange(self.n_sample) / self.sample_rate_hz
+
+
+@dataclass(frozen=True)
+class Elements:
+    """Antenna element positions in the radar-local frame (m): ``tx_pos`` (T, 2), ``rx_pos`` (R, 2)."""
+
+    tx_pos: np.ndarray
+    rx_pos: np.ndarray
+
+
+@dataclass(frozen=True)
+class PolarGrid:
+    """Range-azimuth grid in the radar-local frame (azimuth = atan2(y, x), degrees)."""
+
+    range_m: np.ndarray
+    azimuth_deg: np.ndarray
+
+    @classmethod
+    def regular(cls, range_min_m: float, range_max_m: float, range_step_m: float,
+                azimuth_min_deg: float, azimuth_max_deg: float, azimuth_step_deg: float) -> PolarGrid:
+        """Closed ranges ``[min, max]`` (up to round-off) with the given steps.
+
+        Examples
+        --------
+        >>> g = PolarGrid.regular(0.3, 8.0, 0.06, -90, 90, 1)
+        >>> g.shape
+        (129, 181)
+        """
+        nr = int(math.floor((range_max_m - range_min_m) / range_step_m + 1e-9)) + 1
+        na = int(math.floor((azimuth_max_deg - azimuth_min_deg) / azimuth_step_deg + 1e-9)) + 1
+        return cls(range_min_m + range_step_m * np.arange(nr), azimuth_min_deg + azimuth_step_deg * np.arange(na))
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return (len(self.range_m), len(self.azimuth_deg))
+
+    def xy(self) -> np.ndarray:
+        """Pixel centres (n_range, n_azimuth, 2), local frame, m."""
+        r = np.asarray(self.range_m, float)[:, None]
+        a = np.deg2rad(np.asarray(self.azimuth_deg, float))[None, :]
+        return np.stack(np.broadcast_arrays(r * np.cos(a), r * np.sin(a)), axis=-1)
+
+
+# ----------------------------------------------------------------------------- path lengths (numpy)
+
+
+def _dist(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.hypot(a[..., 0] - b[..., 0], a[..., 1] - b[..., 1])
+
+
+def path_lengths(points: np.ndarray, elements: Elements, *, tx_anchor: np.ndarray | None = None,
+                 rx_anchor: np.ndarray | None = None) -> np.ndarray:
+    """Exact per-element path lengths (P, T, R), m.
+
+    Single bounce without anchors; ``tx_anchor`` (2,) adds the leg
+    ``tx -> a -> p`` (double bounce); ``rx_anchor`` (2,) adds ``p -> b -> rx``
+    (triple bounce with both).
+    """
+    p = np.asarray(points, float).reshape(-1, 2)
+    tx, rx = np.asarray(elements.tx_pos, float), np.asarray(elements.rx_pos, float)
+    if tx_anchor is None:
+        lt = _dist(p[:, None, :], tx[None, :, :])
+    else:
+        a = np.asarray(tx_anchor, float)
+        lt = _dist(tx, a[None])[None, :] + _dist(p, a[None])[:, None]
+    if rx_anchor is None:
+        lr = _dist(p[:, None, :], rx[None, :, :])
+    else:
+        b = np.asarray(rx_anchor, float)
+        lr = _dist(rx, b[None])[None, :] + _dist(p, b[None])[:, None]
+    return lt[:, :, None] + lr[:, None, :]
+
+
+def matched_filter_numpy(y: np.ndarray, tx_weights: np.ndarray, chirp: Chirp, lengths: np.ndarray,
+                         *, tile: int = 256) -> np.ndarray:
+    """The straightforward numpy evaluation of the SPEC section 1 sum (reference).
+
+    ``y`` (R, W), ``tx_weights`` (T,), ``lengths`` (P, T, R) in m; returns (P,)
+    complex128 ``(1/W) sum_r sum_n y[r,n] conj(sum_t w_t model_n(L[p,t,r]))``
+    built from :func:`radarflow.schemas.conventions.fmcw_model`.
+    """
+    lengths = np.asarray(lengths, float)
+    w = np.asarray(tx_weights, complex)
+    t_n = chirp.sample_times()
+    out = np.empty(lengths.shape[0], complex)
+    for s in range(0, lengths.shape[0], tile):
+        model = fmcw_model(lengths[s:s + tile], t_n, chirp.start_freq_hz, chirp.slope_hz_per_s)  # (p,T,R,W)
+        combined = np.einsum("t,ptrn->prn", w, model)
+        out[s:s + tile] = np.einsum("rn,prn->p", y, combined.conj()) / chirp.n_sample
+    return out
+
+
+# ----------------------------------------------------------------------------- numba helpers
+
+
+@nb.njit(inline="always", fastmath=True)
+def _cis(x):
+    """(cos 2 pi x, sin 2 pi x) for x in cycles: quadrant reduction + Taylor, error < 3e-8, branch-free."""
+    x = x - math.floor(x + 0.5)
+    q = math.floor(4.0 * x + 0.5)
+    t = 2.0 * math.pi * (x - 0.25 * q)
+    t2 = t * t
+    s = t * (1.0 - t2 / 6.0 * (1.0 - t2 / 20.0 * (1.0 - t2 / 42.0 * (1.0 - t2 / 72.0))))
+    c = 1.0 - t2 / 2.0 * (1.0 - t2 / 12.0 * (1.0 - t2 / 30.0 * (1.0 - t2 / 56.0)))
+    qi = int(q) & 3
+    odd = (qi & 1) == 1
+    a = -s if odd else c
+    b = c if odd else s
+    neg = (qi & 2) == 2
+    return (-a if neg else a), (-b if neg else b)
+
+
+@nb.njit(inline="always", fastmath=True)
+def _keys(tre, tim, row, m):
+    """Keys cubic (a = -0.5) interpolation of table row ``row`` at fractional bin ``m >= 0``."""
+    i = int(m)
+    f = m - i
+    f2 = f * f
+    f3 = f2 * f
+    c0 = 0.5 * (-f3 + 2.0 * f2 - f)
+    c1 = 0.5 * (3.0 * f3 - 5.0 * f2 + 2.0)
+    c2 = 0.5 * (-3.0 * f3 + 4.0 * f2 + f)
+    c3 = 0.5 * (f3 - f2)
+    k = i - 1 + _OFF
+    re = c0 * tre[row, k] + c1 * tre[row, k + 1] + c2 * tre[row, k + 2] + c3 * tre[row, k + 3]
+    im = c0 * tim[row, k] + c1 * tim[row, k + 1] + c2 * tim[row, k + 2] + c3 * tim[row, k + 3]
+    return re, im
+
+
+@nb.njit(inline="always", fastmath=True)
+def _lin(tre, tim, row, m):
+    """Linear interpolation (for the small first-order coupling tables, whose error is scaled by ~1e-3)."""
+    i = int(m)
+    f = m - i
+    k = i + _OFF
+    return (tre[row, k] + f * (tre[row, k + 1] - tre[row, k]), tim[row, k] + f * (tim[row, k + 1] - tim[row, k]))
+
+
+# The fast kernels work on blocks of _BLOCK pixels and loop over the pixels innermost, so that the
+# distance, phase and interpolation arithmetic vectorises (the table look-ups are gathers).
+
+
+@nb.njit(parallel=True, fastmath=True, cache=True)
+def _single_fast(tre, tim, kappa, px, py, tx, cwre, cwim, rx, fr, sq, inv_w, out):
+    n_p = px.size
+    n_t = tx.shape[0]
+    n_r = rx.shape[0]
+    n_blk = (n_p + _BLOCK - 1) // _BLOCK
+    for blk in nb.prange(n_blk):
+        p0 = blk * _BLOCK
+        n = min(n_p, p0 + _BLOCK) - p0
+        dbar = np.empty(_BLOCK)
+        mt = np.empty((n_t, _BLOCK))
+        atr = np.empty((n_t, _BLOCK))
+        ati = np.empty((n_t, _BLOCK))
+        mr = np.empty(_BLOCK)
+        crr = np.empty(_BLOCK)
+        cri = np.empty(_BLOCK)
+        totr = np.zeros(_BLOCK)
+        toti = np.zeros(_BLOCK)
+        accr = np.empty(_BLOCK)
+        acci = np.empty(_BLOCK)
+        for j in range(n):
+            dbar[j] = math.sqrt(px[p0 + j] ** 2 + py[p0 + j] ** 2)
+        for t in range(n_t):
+            for j in range(n):
+                d = math.sqrt((px[p0 + j] - tx[t, 0]) ** 2 + (py[p0 + j] - tx[t, 1]) ** 2)
+                u = d - dbar[j]
+                mt[t, j] = kappa * d
+                c, s = _cis(-fr * d + sq * (2.0 * dbar[j] * dbar[j] + 4.0 * dbar[j] * u + u * u))
+                atr[t, j] = cwre[t] * c - cwim[t] * s
+                ati[t, j] = cwre[t] * s + cwim[t] * c
+        for r in range(n_r):
+            for j in range(n):
+                d = math.sqrt((px[p0 + j] - rx[r, 0]) ** 2 + (py[p0 + j] - rx[r, 1]) ** 2)
+                u = d - dbar[j]
+                mr[j] = kappa * d
+                crr[j], cri[j] = _cis(-fr * d + sq * (2.0 * dbar[j] * dbar[j] + 4.0 * dbar[j] * u + u * u))
+                accr[j] = 0.0
+                acci[j] = 0.0
+            for t in range(n_t):
+                for j in range(n):
+                    vr, vi = _keys(tre, tim, r, mt[t, j] + mr[j])
+                    accr[j] += vr * atr[t, j] - vi * ati[t, j]
+                    acci[j] += vr * ati[t, j] + vi * atr[t, j]
+            for j in range(n):
+                totr[j] += accr[j] * crr[j] - acci[j] * cri[j]
+                toti[j] += accr[j] * cri[j] + acci[j] * crr[j]
+        for j in range(n):
+            out[p0 + j] = complex(totr[j] * inv_w, toti[j] * inv_w)
+
+
+@nb.njit(parallel=True, fastmath=True, cache=True)
+def _double_fast(t0r, t0i, t1r, t1i, kappa, px, py, anc, abar, rx, fr, sq, sc2, inv_w, keep, out_c, out_abs):
+    n_p = px.size
+    n_k = anc.shape[0]
+    n_r = rx.shape[0]
+    n_blk = (n_p + _BLOCK - 1) // _BLOCK
+    for blk in nb.prange(n_blk):
+        p0 = blk * _BLOCK
+        n = min(n_p, p0 + _BLOCK) - p0
+        cbar = np.empty(_BLOCK)
+        crd = np.empty((n_r, _BLOCK))
+        eps = np.empty((n_r, _BLOCK))
+        crr = np.empty((n_r, _BLOCK))
+        cri = np.empty((n_r, _BLOCK))
+        bk = np.empty(_BLOCK)
+        gk = np.empty(_BLOCK)
+        accr = np.empty(_BLOCK)
+        acci = np.empty(_BLOCK)
+        sabs = np.zeros(_BLOCK)
+        for j in range(n):
+            cbar[j] = math.sqrt(px[p0 + j] ** 2 + py[p0 + j] ** 2)
+        for r in range(n_r):
+            for j in range(n):
+                d = math.sqrt((px[p0 + j] - rx[r, 0]) ** 2 + (py[p0 + j] - rx[r, 1]) ** 2)
+                crd[r, j] = d
+                eps[r, j] = d - cbar[j]
+                crr[r, j], cri[r, j] = _cis(-fr * d + sq * d * d)
+        for k in range(n_k):
+            for j in range(n):
+                b = math.sqrt((px[p0 + j] - anc[k, 0]) ** 2 + (py[p0 + j] - anc[k, 1]) ** 2)
+                bk[j] = b
+                gk[j] = 2.0 * math.pi * sc2 * (abar[k] + b)
+                accr[j] = 0.0
+                acci[j] = 0.0
+            for r in range(n_r):
+                row = k * n_r + r
+                for j in range(n):
+                    bb = bk[j] + crd[r, j]
+                    v0r, v0i = _keys(t0r, t0i, row, kappa * bb)
+                    v1r, v1i = _lin(t1r, t1i, row, kappa * bb)
+                    vr = v0r + bb * v1r
+                    vi = v0i + bb * v1i
+                    xe = gk[j] * eps[r, j]
+                    er = 1.0 - 0.5 * xe * xe
+                    wr = crr[r, j] * er - cri[r, j] * xe
+                    wi = crr[r, j] * xe + cri[r, j] * er
+                    accr[j] += vr * wr - vi * wi
+                    acci[j] += vr * wi + vi * wr
+            for j in range(n):
+                b = bk[j]
+                ckr, cki = _cis(-(fr - sc2 * abar[k]) * b + sq * b * b + sc2 * (abar[k] + b) * cbar[j])
+                zr = (accr[j] * ckr - acci[j] * cki) * inv_w
+                zi = (accr[j] * cki + acci[j] * ckr) * inv_w
+                accr[j] = zr
+                acci[j] = zi
+                sabs[j] += math.sqrt(zr * zr + zi * zi)
+            if keep:
+                for j in range(n):
+                    out_c[k, p0 + j] = complex(accr[j], acci[j])
+        for j in range(n):
+            out_abs[p0 + j] = sabs[j] / n_k
+
+
+@nb.njit(parallel=True, fastmath=True, cache=True)
+def _triple_fast(t0r, t0i, t1r, t1i, kappa, px, py, pa, pb, ebar, fr, sq, sc2, inv_w, keep, out_c, out_abs):
+    n_p = px.size
+    n_k = pa.shape[0]
+    n_blk = (n_p + _BLOCK - 1) // _BLOCK
+    for blk in nb.prange(n_blk):
+        p0 = blk * _BLOCK
+        n = min(n_p, p0 + _BLOCK) - p0
+        sabs = np.zeros(_BLOCK)
+        zr = np.empty(_BLOCK)
+        zi = np.empty(_BLOCK)
+        for k in range(n_k):
+            ax, ay, bx, by = pa[k, 0], pa[k, 1], pb[k, 0], pb[k, 1]
+            fk = fr - sc2 * ebar[k]
+            for j in range(n):
+                x = px[p0 + j]
+                y = py[p0 + j]
+                b = math.sqrt((x - ax) ** 2 + (y - ay) ** 2) + math.sqrt((x - bx) ** 2 + (y - by) ** 2)
+                v0r, v0i = _keys(t0r, t0i, k, kappa * b)
+                v1r, v1i = _lin(t1r, t1i, k, kappa * b)
+                vr = v0r + b * v1r
+                vi = v0i + b * v1i
+                c, s = _cis(-fk * b + sq * b * b)
+                zr[j] = (vr * c - vi * s) * inv_w
+                zi[j] = (vr * s + vi * c) * inv_w
+                sabs[j] += math.sqrt(zr[j] * zr[j] + zi[j] * zi[j])
+            if keep:
+                for j in range(n):
+                    out_c[k, p0 + j] = complex(zr[j], zi[j])
+        for j in range(n):
+            out_abs[p0 + j] = sabs[j] / n_k
+
+
+@nb.njit(parallel=True, cache=True)
+def _exact(yre, yim, tx, cwre, cwim, rx, px, py, ta, ra, tx_mode, rx_mode, f1c, sc2, sfc, inv_w, out):
+    """Direct sum, float64, Horner over samples; one job = (block of points, anchor)."""
+    n_p = px.size
+    n_k = out.shape[0]
+    n_t = tx.shape[0]
+    n_r = rx.shape[0]
+    n_w = yre.shape[1]
+    n_blk = (n_p + _EXACT_BLOCK - 1) // _EXACT_BLOCK
+    two_pi = 2.0 * math.pi
+    for job in nb.prange(n_blk * n_k):
+        blk = job // n_k
+        k = job % n_k
+        p0 = blk * _EXACT_BLOCK
+        nb_ = min(n_p, p0 + _EXACT_BLOCK) - p0
+        accr = np.zeros(_EXACT_BLOCK)
+        acci = np.zeros(_EXACT_BLOCK)
+        hr = np.empty(_EXACT_BLOCK)
+        hi = np.empty(_EXACT_BLOCK)
+        zr = np.empty(_EXACT_BLOCK)
+        zi = np.empty(_EXACT_BLOCK)
+        cr = np.empty(_EXACT_BLOCK)
+        ci = np.empty(_EXACT_BLOCK)
+        for t in range(n_t):
+            for r in range(n_r):
+                for j in range(nb_):
+                    x = px[p0 + j]
+                    y = py[p0 + j]
+                    if tx_mode == 0:
+                        lt = math.hypot(x - tx[t, 0], y - tx[t, 1])
+                    else:
+                        lt = math.hypot(ta[k, 0] - tx[t, 0], ta[k, 1] - tx[t, 1]) + math.hypot(x - ta[k, 0], y - ta[k, 1])
+                    if rx_mode == 0:
+                        lr = math.hypot(x - rx[r, 0], y - rx[r, 1])
+                    else:
+                        lr = math.hypot(x - ra[k, 0], y - ra[k, 1]) + math.hypot(ra[k, 0] - rx[r, 0], ra[k, 1] - rx[r, 1])
+                    length = lt + lr
+                    a = -two_pi * sfc * length
+                    zr[j] = math.cos(a)
+                    zi[j] = math.sin(a)
+                    ph = -two_pi * (f1c * length - 0.5 * sc2 * length * length)
+                    c = math.cos(ph)
+                    s = math.sin(ph)
+                    cr[j] = c * cwre[t] - s * cwim[t]
+                    ci[j] = c * cwim[t] + s * cwre[t]
+                    hr[j] = yre[r, n_w - 1]
+                    hi[j] = yim[r, n_w - 1]
+                for n in range(n_w - 2, -1, -1):
+                    sr = yre[r, n]
+                    si = yim[r, n]
+                    for j in range(nb_):
+                        a_ = hr[j]
+                        b_ = hi[j]
+                        hr[j] = a_ * zr[j] - b_ * zi[j] + sr
+                        hi[j] = a_ * zi[j] + b_ * zr[j] + si
+                for j in range(nb_):
+                    accr[j] += hr[j] * cr[j] - hi[j] * ci[j]
+                    acci[j] += hr[j] * ci[j] + hi[j] * cr[j]
+        for j in range(nb_):
+            out[k, p0 + j] = complex(accr[j] * inv_w, acci[j] * inv_w)
+
+
+# ----------------------------------------------------------------------------- shared preparation
+
+
+def _check(y: np.ndarray, tx_weights: np.ndarray, elements: Elements, chirp: Chirp, method: str) -> None:
+    if method not in METHODS:
+        raise ValueError(f"method {method!r} is not known; valid methods: {', '.join(METHODS)}")
+    n_r, n_t = len(elements.rx_pos), len(elements.tx_pos)
+    if y.ndim != 2 or y.shape != (n_r, chirp.n_sample):
+        raise ValueError(f"y has shape {y.shape!r}; expected (rx, sample) = {(n_r, chirp.n_sample)!r}")
+    if tx_weights.shape != (n_t,):
+        raise ValueError(f"tx_weights has shape {tx_weights.shape!r}; expected (tx,) = {(n_t,)!r}")
+
+
+def _active(tx_weights: np.ndarray, elements: Elements) -> tuple[np.ndarray, np.ndarray]:
+    w = np.asarray(tx_weights, complex)
+    on = np.abs(w) > 0
+    if not on.any():
+        raise ValueError("tx_weights are all zero: this configuration transmits nothing")
+    return np.asarray(elements.tx_pos, float)[on], w[on]
+
+
+def _points(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, tuple[int, ...]]:
+    pts = np.asarray(points, float)
+    if pts.shape[-1] != 2:
+        raise ValueError(f"points have shape {pts.shape!r}; the last axis must hold (x, y)")
+    flat = pts.reshape(-1, 2)
+    return np.ascontiguousarray(flat[:, 0]), np.ascontiguousarray(flat[:, 1]), pts.shape[:-1]
+
+
+def _constants(chirp: Chirp, upsample: int) -> tuple[int, float, float, float, float]:
+    n_fft = int(upsample) * chirp.n_sample
+    if upsample < 2:
+        raise ValueError(f"upsample is {upsample!r}; it must be an integer >= 2 (8 keeps the error near 1e-4)")
+    s = chirp.slope_hz_per_s
+    kappa = s * n_fft / (chirp.sample_rate_hz * C)
+    return n_fft, kappa, chirp.ref_freq_hz / C, s / (2 * C * C), s / (C * C)
+
+
+def _tables(z: np.ndarray, n_fft: int, max_bin: float) -> tuple[np.ndarray, np.ndarray]:
+    """Band-centred range profiles ``P(k) = e^{+j 2 pi n_c k / N} FFT_N(z)[k mod N]`` for k = -OFF..."""
+    w = z.shape[-1]
+    n_c = (w - 1) / 2
+    spec = np.fft.fft(z, n=n_fft, axis=-1).reshape(-1, n_fft)
+    k = np.arange(-_OFF, int(math.ceil(max_bin)) + 4)
+    tab = spec[:, k % n_fft] * np.exp(2j * np.pi * n_c * k / n_fft)[None, :]
+    return np.ascontiguousarray(tab.real, np.float32), np.ascontiguousarray(tab.imag, np.float32)
+
+
+def _psi(lengths: np.ndarray, chirp: Chirp) -> np.ndarray:
+    """``exp(-j 2 pi (f_n L / c - S L^2 / (2 c^2)))`` for lengths (...,) -> (..., W)."""
+    return np.conj(fmcw_model(lengths, chirp.sample_times(), chirp.start_freq_hz, chirp.slope_hz_per_s))
+
+
+def _radius(*arrays: np.ndarray) -> float:
+    """Largest distance (m) from the reference point of any of the given (n, 2) point sets."""
+    return max([float(np.max(np.hypot(a[..., 0], a[..., 1]))) for a in arrays if np.size(a)] + [0.0])
+
+
+def _exact_run(y, w_act, tx_act, elements, chirp, px, py, ta, ra, tx_mode, rx_mode, n_k) -> np.ndarray:
+    out = np.zeros((n_k, px.size), np.complex128)
+    cw = np.conj(w_act)
+    _exact(
+        np.ascontiguousarray(y.real, float), np.ascontiguousarray(y.imag, float), tx_act,
+        np.ascontiguousarray(cw.real), np.ascontiguousarray(cw.imag), np.asarray(elements.rx_pos, float),
+        px, py, ta, ra, tx_mode, rx_mode, chirp.first_freq_hz / C, chirp.slope_hz_per_s / C**2,
+        chirp.slope_hz_per_s / (C * chirp.sample_rate_hz), 1.0 / chirp.n_sample, out,
+    )
+    return out
+
+
+# ----------------------------------------------------------------------------- public estimators
+
+
+def single_bounce(y: np.ndarray, tx_weights: np.ndarray, elements: Elements, chirp: Chirp, points: np.ndarray,
+                  *, method: Method = "fast", upsample: int = 8) -> np.ndarray:
+    """Single-bounce adjoint inversion (Hydra eq. 4) at ``points``.
+
+    Parameters
+    ----------
+    y : ndarray (rx, sample), complex
+        IF vector of one TX configuration (see :mod:`radarflow.ops.range`).
+    tx_weights : ndarray (tx,), complex
+        That configuration's TX weights (SPEC section 1).
+    elements, chirp : Elements, Chirp
+        Element positions (local frame, m) and chirp parameters.
+    points : ndarray (..., 2)
+        Pixel positions ``p``, radar-local frame, m.
+    method : {"fast", "exact"}
+    upsample : int
+        Range-FFT zero-padding factor of the fast kernel.
+
+    Returns
+    -------
+    ndarray (...), complex128
+        ``sigma_p`` with the SPEC section 1 normalisation ``1 / W``.
+
+    Notes
+    -----
+    Eq. (4) with exact element distances.  The fast kernel factors the carrier
+    per leg; the one dropped cross term, ``pi S (2 u_t u_r) / c^2`` with
+    ``u = d - |p|`` the element offsets, is below 1e-5 rad for 10 cm apertures.
+
+    Examples
+    --------
+    >>> el = Elements(np.zeros((1, 2)), np.zeros((1, 2)))
+    >>> ch = Chirp(77e9, 60e12, 10e6, 5e-6, 64)
+    >>> pts = np.array([[2.0, 0.0]])
+    >>> y = fmcw_model(np.array([4.0]), ch.sample_times(), 77e9, 60e12)
+    >>> abs(single_bounce(y, np.ones(1), el, ch, pts, method="exact"))
+    array([1.])
+    """
+    y = np.asarray(y, complex)
+    w = np.asarray(tx_weights, complex)
+    _check(y, w, elements, chirp, method)
+    tx_act, w_act = _active(w, elements)
+    px, py, shape = _points(points)
+    if method == "exact":
+        dummy = np.zeros((1, 2))
+        return _exact_run(y, w_act, tx_act, elements, chirp, px, py, dummy, dummy, 0, 0, 1)[0].reshape(shape)
+    n_fft, kappa, fr, sq, _ = _constants(chirp, upsample)
+    e, pm = _radius(elements.tx_pos, elements.rx_pos), _radius(np.stack([px, py], -1))
+    tre, tim = _tables(y, n_fft, kappa * 2 * (e + pm))  # looked up at |p - tx| + |p - rx|
+    out = np.empty(px.size, np.complex128)
+    cw = np.conj(w_act)
+    _single_fast(tre, tim, kappa, px, py, tx_act, cw.real.copy(), cw.imag.copy(),
+                 np.asarray(elements.rx_pos, float), fr, sq, 1.0 / chirp.n_sample, out)
+    return out.reshape(shape)
+
+
+def _anchor_prefilter(w_act: np.ndarray, tx_act: np.ndarray, anchors: np.ndarray, chirp: Chirp):
+    """Per TX-side anchor: ``U[k, t, n] = conj(w_t) psi(|tx_t - a_k|)``, offsets ``delta`` and mean length."""
+    a_t = _dist(tx_act[None, :, :], anchors[:, None, :])  # (K, T)
+    abar = a_t.mean(axis=1)
+    u = np.conj(w_act)[None, :, None] * _psi(a_t, chirp)  # (K, T, W)
+    return u, a_t - abar[:, None], abar
+
+
+def double_bounce(y: np.ndarray, tx_weights: np.ndarray, elements: Elements, chirp: Chirp, points: np.ndarray,
+                  anchors: np.ndarray, *, method: Method = "fast", upsample: int = 8,
+                  average: bool = False) -> np.ndarray:
+    """Double-bounce adjoint inversion (Hydra eq. 9): path ``tx -> a_k -> p' -> rx``.
+
+    Parameters
+    ----------
+    y, tx_weights, elements, chirp, method, upsample
+        As :func:`single_bounce`.
+    points : ndarray (..., 2)
+        Candidate locations ``p'`` (local frame, m).
+    anchors : ndarray (K, 2)
+        Single-bounce detections ``p`` in S1 (local frame, m).
+    average : bool
+        Return the paper's averaged magnitude ``(1/|S1|) sum_p |sigma_{p;p'}|``
+        (shape (...), float64) instead of every complex map (K, ...).
+
+    Notes
+    -----
+    Eq. (9).  The fast kernel folds ``conj(w_t) model(|tx_t - a|)`` into the
+    profiles (exact in the element distances) and treats the chirp-term
+    coupling ``S (A_t - A_mean) B / c^2`` to first order and the receive
+    array's ``S (A + b) (c_r - |p'|) / c^2`` to second order.
+    """
+    y = np.asarray(y, complex)
+    w = np.asarray(tx_weights, complex)
+    _check(y, w, elements, chirp, method)
+    tx_act, w_act = _active(w, elements)
+    px, py, shape = _points(points)
+    anchors = np.asarray(anchors, float).reshape(-1, 2)
+    n_k = len(anchors)
+    if n_k == 0:
+        return np.zeros(shape) if average else np.zeros((0, *shape), complex)
+    if method == "exact":
+        maps = _exact_run(y, w_act, tx_act, elements, chirp, px, py, anchors, anchors, 1, 0, n_k)
+        return np.abs(maps).mean(0).reshape(shape) if average else maps.reshape(n_k, *shape)
+    n_fft, kappa, fr, sq, sc2 = _constants(chirp, upsample)
+    u, delta, abar = _anchor_prefilter(w_act, tx_act, anchors, chirp)
+    g0 = u.sum(axis=1)  # (K, W)
+    g1 = (u * (2j * np.pi * sc2 * delta)[:, :, None]).sum(axis=1)
+    pm, am, e = _radius(np.stack([px, py], -1)), _radius(anchors), _radius(elements.rx_pos)
+    reach = kappa * (2 * pm + am + e)  # looked up at |a - p'| + |p' - rx|
+    t0r, t0i = _tables(g0[:, None, :] * y[None], n_fft, reach)
+    t1r, t1i = _tables(g1[:, None, :] * y[None], n_fft, reach)
+    out_c = np.empty((n_k, px.size) if not average else (0, 0), np.complex128)
+    out_abs = np.empty(px.size)
+    _double_fast(t0r, t0i, t1r, t1i, kappa, px, py, anchors, abar, np.asarray(elements.rx_pos, float),
+                 fr, sq, sc2, 1.0 / chirp.n_sample, not average, out_c, out_abs)
+    return out_abs.reshape(shape) if average else out_c.reshape(n_k, *shape)
+
+
+def triple_bounce(y: np.ndarray, tx_weights: np.ndarray, elements: Elements, chirp: Chirp, points: np.ndarray,
+                  pairs: np.ndarray, *, method: Method = "fast", upsample: int = 8,
+                  average: bool = False) -> np.ndarray:
+    """Triple-bounce adjoint inversion (Hydra eq. 10): path ``tx -> a_k -> p'' -> b_k -> rx``.
+
+    Parameters
+    ----------
+    points : ndarray (..., 2)
+        Candidate locations ``p''`` (local frame, m), anywhere (also behind the radar).
+    pairs : ndarray (K, 2, 2)
+        Anchor pairs ``(p, p')``: ``pairs[k, 0]`` the TX-side anchor (in S1),
+        ``pairs[k, 1]`` the RX-side anchor (local frame, m).
+    average : bool
+        Return ``(1/K) sum_k |sigma_{p;p'';p'}|`` instead of every complex map.
+
+    Notes
+    -----
+    Eq. (10).  The fast kernel folds both fixed legs, summed over every
+    (t, r), into one profile pair per anchor pair; the chirp-term coupling
+    ``S (E_tr - E_mean) b / c^2`` is kept to first order.
+    """
+    y = np.asarray(y, complex)
+    w = np.asarray(tx_weights, complex)
+    _check(y, w, elements, chirp, method)
+    tx_act, w_act = _active(w, elements)
+    px, py, shape = _points(points)
+    pairs = np.asarray(pairs, float).reshape(-1, 2, 2)
+    n_k = len(pairs)
+    if n_k == 0:
+        return np.zeros(shape) if average else np.zeros((0, *shape), complex)
+    pa, pb = np.ascontiguousarray(pairs[:, 0]), np.ascontiguousarray(pairs[:, 1])
+    if method == "exact":
+        maps = _exact_run(y, w_act, tx_act, elements, chirp, px, py, pa, pb, 1, 1, n_k)
+        return np.abs(maps).mean(0).reshape(shape) if average else maps.reshape(n_k, *shape)
+    n_fft, kappa, fr, sq, sc2 = _constants(chirp, upsample)
+    rx = np.asarray(elements.rx_pos, float)
+    u, delta, abar = _anchor_prefilter(w_act, tx_act, pa, chirp)  # (K, T, W)
+    d_r = _dist(rx[None, :, :], pb[:, None, :])  # (K, R)
+    dbar = d_r.mean(axis=1)
+    eps = d_r - dbar[:, None]
+    v = y[None] * _psi(d_r, chirp)  # (K, R, W)
+    # cross term of the chirp term between the fixed legs: exp(+j 2 pi S A_t D_r / c^2), exact
+    m = np.exp(2j * np.pi * sc2 * _dist(tx_act[None, :, :], pa[:, None, :])[:, :, None] * d_r[:, None, :])
+    q0 = np.matmul(m, v)  # (K, T, W): sum_r M V
+    q1 = np.matmul(m, v * eps[:, :, None])
+    z0 = (u * q0).sum(axis=1)
+    z1 = 2j * np.pi * sc2 * ((u * delta[:, :, None] * q0).sum(axis=1) + (u * q1).sum(axis=1))
+    ebar = abar + dbar
+    reach = kappa * 2 * (_radius(np.stack([px, py], -1)) + _radius(pa, pb))  # at |a - p''| + |p'' - b|
+    t0r, t0i = _tables(z0, n_fft, reach)
+    t1r, t1i = _tables(z1, n_fft, reach)
+    out_c = np.empty((n_k, px.size) if not average else (0, 0), np.complex128)
+    out_abs = np.empty(px.size)
+    _triple_fast(t0r, t0i, t1r, t1i, kappa, px, py, pa, pb, ebar, fr, sq, sc2, 1.0 / chirp.n_sample,
+                 not average, out_c, out_abs)
+    return out_abs.reshape(shape) if average else out_c.reshape(n_k, *shape)

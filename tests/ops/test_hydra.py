@@ -1,0 +1,131 @@
+from __future__ import annotations
+
+import os
+import sys
+
+import numpy as np
+import pydantic
+import pytest
+
+from radarflow.ops.hydra import HydraParams, beam_pattern, hydra_localize, hydra_metrics, mainlobe
+from radarflow.schemas.conventions import global_to_local, local_to_global
+
+sys.path.insert(0, os.path.dirname(__file__))
+from hydra_scenes import make_cell, polar  # noqa: E402
+
+H1, H2 = polar(2.5, -15.0), polar(2.5, 30.0)  # Fig. 9: radar beams at H1, H2 outside the beam
+C1, C2, C3 = polar(2.5, 0.0), polar(2.0, 50.0), polar(2.0, 150.0)  # Fig. 11: C3 behind the radar
+
+
+def _local(res, variant):
+    pose = np.array([res.maps.attrs["pose_x_m"], res.maps.attrs["pose_y_m"]])
+    return [global_to_local(np.array([d.x_m, d.y_m]), pose, res.maps.attrs["yaw_deg"])
+            for d in res.detections if d.variant == variant]
+
+
+def _err(res, variant, target):
+    pts = _local(res, variant)
+    return min(np.hypot(*(p - target)) for p in pts) if pts else np.inf
+
+
+@pytest.fixture(scope="module")
+def fig9():
+    cell = make_cell([H1, H2], [-15.0], noise=1e-3)
+    return cell, hydra_localize(cell, HydraParams(max_order=2))
+
+
+def test_target_outside_the_beam_found_by_double_bounce(fig9):
+    _, res = fig9
+    assert _err(res, "single-bounce", H1) < 0.1
+    assert _err(res, "double-bounce", H2) < 0.3
+    assert _err(res, "single-bounce", H2) > 0.3 and _err(res, "baseline", H2) > 0.3
+    assert all(d.order == {"single-bounce": 1, "double-bounce": 2, "baseline": 1}[d.variant] for d in res.detections)
+
+
+def test_target_behind_the_radar_found_by_triple_bounce():
+    cell = make_cell([C1, C2, C3], [0.0], noise=1e-3)
+    res = hydra_localize(cell, HydraParams())
+    assert _err(res, "double-bounce", C2) < 0.3
+    assert _err(res, "triple-bounce", C3) < 0.5
+    assert min(p[0] for p in _local(res, "triple-bounce")) < 0  # behind the radar
+    tcr3 = res.maps["tcr_triple_bounce"]
+    assert tcr3.dims == ("range", "azimuth") and res.maps.azimuth_deg.size == 360
+    assert res.maps["azimuth_deg"].attrs["units"] == "degree" and res.maps["range_m"].attrs["units"] == "m"
+    assert np.isnan(res.maps["tcr_single_bounce"].sel(azimuth=slice(0, 50))).all()  # -180..-131: outside +-90
+
+
+def test_numpy_and_dask_chunks_give_the_same_result(fig9):
+    cell, res = fig9
+    lazy = cell.chunk({"frame": 2, "sample": 100})
+    res_lazy = hydra_localize(lazy, HydraParams(max_order=2))
+    assert [(d.variant, round(d.x_m, 9), round(d.y_m, 9)) for d in res.detections] == [
+        (d.variant, round(d.x_m, 9), round(d.y_m, 9)) for d in res_lazy.detections]
+    np.testing.assert_allclose(res_lazy.maps["tcr_double_bounce"], res.maps["tcr_double_bounce"], rtol=1e-6)
+
+
+def test_global_frame_pose_and_orientation():
+    cell = make_cell([H1, H2], [-15.0], noise=1e-3, pose_xy=(1.0, 2.0), yaw_deg=10.0, orientation_deg=20.0)
+    res = hydra_localize(cell, HydraParams(max_order=1))
+    want = local_to_global(H1[None], np.array([1.0, 2.0]), 30.0)[0]
+    got = [np.array([d.x_m, d.y_m]) for d in res.detections if d.variant == "single-bounce"]
+    assert min(np.hypot(*(g - want)) for g in got) < 0.1
+    assert res.maps.attrs["yaw_deg"] == 30.0
+    assert {d.variant for d in res.detections} == {"single-bounce", "baseline"}
+    assert "tcr_double_bounce" not in res.maps
+
+
+def test_background_subtraction_for_the_multi_bounce_stages():
+    cell = make_cell([H1, H2], [-15.0], noise=1e-3, seed=1)
+    empty = make_cell([H1], [-15.0], noise=1e-3, seed=2)
+    res = hydra_localize(cell, HydraParams(max_order=2), background=empty)
+    assert _err(res, "single-bounce", H1) < 0.1  # stage 1 keeps the raw data: the reflector stays an anchor
+    assert _err(res, "double-bounce", H2) < 0.3
+    ignored = hydra_localize(cell, HydraParams(max_order=1, use_background=False), background=empty)
+    assert _err(ignored, "single-bounce", H1) < 0.1
+
+
+def test_cap_and_exact_method_agree_with_fast():
+    cell = make_cell([H1, H2], [-15.0], noise=1e-3)
+    coarse = dict(range_min_m=1.0, range_max_m=4.0, range_step_m=0.1, azimuth_step_deg=2.0, max_order=2)
+    fast = hydra_localize(cell, HydraParams(**coarse))
+    exact = hydra_localize(cell, HydraParams(**coarse, method="exact"))
+    assert [(d.variant, d.x_m, d.y_m) for d in fast.detections] == [(d.variant, d.x_m, d.y_m) for d in exact.detections]
+    peak = np.nanmax(exact.maps["power_double_bounce"].values)
+    diff = np.nanmax(np.abs(fast.maps["power_double_bounce"].values - exact.maps["power_double_bounce"].values))
+    assert diff <= 2e-3 * peak  # power: twice the 1e-3 amplitude agreement
+    capped = hydra_localize(cell, HydraParams(**coarse, cap=1, power_floor_db=-20))
+    assert sum(d.variant == "double-bounce" for d in capped.detections) <= 1
+
+
+def test_beam_pattern_and_mainlobe():
+    pos = np.stack([np.zeros(9), np.arange(9) * 2 * 3.9e-3], -1)
+    lo, hi = mainlobe(np.ones(9), pos, 3.9e-3)
+    assert -4 < lo < -3 and 3 < hi < 4  # first nulls at asin(1/18) = 3.2 deg
+    g = beam_pattern(np.ones(9), pos, 3.9e-3, np.array([0.0, 30.0]))
+    np.testing.assert_allclose(g, [9.0, 9.0], rtol=1e-9)  # 2-lambda spacing: grating lobe at 30 deg
+
+
+def test_params_are_checked():
+    with pytest.raises(pydantic.ValidationError, match="extra"):
+        HydraParams(nonsense=1)
+    with pytest.raises(pydantic.ValidationError, match="range_max_m=1.0 must exceed range_min_m=2.0"):
+        HydraParams(range_min_m=2.0, range_max_m=1.0)
+    with pytest.raises(pydantic.ValidationError):
+        HydraParams(method="slow")
+    cell = make_cell([H1], [-15.0])
+    with pytest.raises(ValueError, match=r"tx_configs \[3\] do not exist"):
+        hydra_localize(cell, HydraParams(tx_configs=[3], max_order=1))
+
+
+def test_metrics_rows(fig9):
+    _, res = fig9
+    truth = [{"id": "h1", "kind": "human", "x": 0.0, "y": 0.0, "role": "reflector"},
+             {"id": "h2", "kind": "human", "beyond_fov": True,
+              **dict(zip("xy", local_to_global(H2[None], np.zeros(2), 90.0)[0]))}]
+    rows = hydra_metrics(res, truth)
+    err = {r["variant"]: r["value"] for r in rows if r["metric"] == "localization_error"}
+    assert set(err) == {"single-bounce", "double-bounce", "triple-bounce", "baseline"}
+    assert err["double-bounce"] < 0.3 < err["single-bounce"] and err["triple-bounce"] == err["double-bounce"]
+    rec = {r["variant"]: r["value"] for r in rows if r["metric"] == "recall_0p3"}
+    assert rec["double-bounce"] == 1.0 and rec["baseline"] == 0.0
+    assert {r["metric"] for r in rows} == {"localization_error", "detections", "precision_0p3", "recall_0p3"}
