@@ -21,9 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from radarflow.ops.detections import AlgorithmResult, Detection
-from radarflow.ops.metrics import chamfer, chamfer_sq, localization_error, outline_points, precision_recall, targets
-
-HYDRA_ORDER = {"single-bounce": 1, "double-bounce": 2, "triple-bounce": 3}
+from radarflow.ops.metrics import chamfer, chamfer_sq, outline_points, precision_recall, targets
 
 
 def _xy(dets: list[Detection]) -> np.ndarray:
@@ -45,20 +43,12 @@ def _set_metrics(variant: str, det_xy: np.ndarray, tgt: list[dict]) -> list[dict
 
 
 def score_hydra(result: AlgorithmResult, truth_objects: list[dict], variants: list[str]) -> list[dict]:
-    """Metrics rows per Hydra variant (cumulative over orders for the staged variants)."""
-    tgt = targets(truth_objects)
-    rows: list[dict] = []
-    for variant in variants:
-        if variant in HYDRA_ORDER:
-            order = HYDRA_ORDER[variant]
-            dets = [d for d in result.detections if d.variant in HYDRA_ORDER and (d.order or 0) <= order]
-        else:
-            dets = result.by_variant(variant)
-        xy = _xy(dets)
-        for o in tgt:
-            rows.append(_row(variant, "localization_error", localization_error(outline_points(o), xy), "m", o["id"]))
-        rows += _set_metrics(variant, xy, tgt)
-    return rows
+    """Metrics rows per Hydra variant: :func:`radarflow.ops.hydra.hydra_metrics` with ``target_id = "all"``
+    for the set-level rows."""
+    from radarflow.ops.hydra import hydra_metrics
+
+    rows = hydra_metrics(result, truth_objects)
+    return [{**r, "target_id": r["target_id"] or "all"} for r in rows if r["variant"] in variants]
 
 
 def score_point_sets(result: AlgorithmResult, truth_objects: list[dict], variants: list[str], *, squared: bool) -> list[dict]:

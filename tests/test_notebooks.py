@@ -1,6 +1,5 @@
 """The notebooks run top to bottom against a real store (nbclient, a real kernel)."""
 
-import os
 import sys
 from pathlib import Path
 
