@@ -119,3 +119,21 @@ class ChirpParams:
     idle_s: float
     ramp_end_s: float
     frame_period_s: float = 0.1
+
+
+def capture_options(capture: Any, allowed: tuple[str, ...] | list[str], fmt: str) -> dict[str, Any]:
+    """The capture's ``options`` dict, refusing names the format does not know."""
+    options = dict(capture.options or {})
+    bad = sorted(set(options) - set(allowed))
+    if bad:
+        raise FormatError(f"capture {capture.path!r}: unknown {fmt} option(s) {bad}; valid: {', '.join(allowed)}")
+    return options
+
+
+def capture_radar(capture: Any, radars: Any) -> tuple[int, str]:
+    """(index in the manifest's radar list, model) of the radar a single-radar capture names."""
+    names = [r.name for r in radars]
+    if capture.radar not in names:
+        raise FormatError(f"capture {capture.path!r}: radar {capture.radar!r} is not in the manifest ({names})")
+    index = names.index(capture.radar)
+    return index, radars[index].model

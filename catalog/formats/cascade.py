@@ -75,7 +75,7 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 
 from radarflow.catalog.formats import register
-from radarflow.catalog.formats.base import ChirpParams, FmcwPart, FormatError
+from radarflow.catalog.formats.base import ChirpParams, FmcwPart, FormatError, capture_options, capture_radar
 from radarflow.catalog.formats.dca1000 import _profile, start_freqs
 from radarflow.catalog.formats.ti_json import (
     Chirp,
@@ -279,15 +279,8 @@ class CascadeReader:
     def __init__(self, capture: Any, base_dir: str | Path, radars: Sequence[Any]):
         self.capture = capture
         self.base_dir = Path(base_dir)
-        self.options = dict(capture.options or {})
-        bad = sorted(set(self.options) - set(OPTIONS))
-        if bad:
-            raise FormatError(f"capture {capture.path!r}: unknown ti-cascade option(s) {bad}; valid: {', '.join(OPTIONS)}")
-        names = [r.name for r in radars]
-        if capture.radar not in names:
-            raise FormatError(f"capture {capture.path!r}: radar {capture.radar!r} is not in the manifest ({names})")
-        self.radar_index = names.index(capture.radar)
-        model = radars[self.radar_index].model
+        self.options = capture_options(capture, OPTIONS, "ti-cascade")
+        self.radar_index, model = capture_radar(capture, radars)
         if model != MODEL:
             raise FormatError(f"capture {capture.path!r}: radar {capture.radar!r} is a {model!r}; ti-cascade captures come from {MODEL!r}")
         self.folder = self.base_dir / capture.path

@@ -44,7 +44,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from radarflow.catalog.formats import register
-from radarflow.catalog.formats.base import ChirpParams, FmcwPart, FormatError
+from radarflow.catalog.formats.base import ChirpParams, FmcwPart, FormatError, capture_options, capture_radar
 from radarflow.catalog.formats.ti_json import (
     Chirp,
     DeviceConfig,
@@ -417,15 +417,8 @@ class Dca1000Reader:
     def __init__(self, capture: Any, base_dir: str | Path, radars: Sequence[Any]):
         self.capture = capture
         self.base_dir = Path(base_dir)
-        self.options = dict(capture.options or {})
-        bad = sorted(set(self.options) - set(OPTIONS))
-        if bad:
-            raise FormatError(f"capture {capture.path!r}: unknown ti-dca1000 option(s) {bad}; valid: {', '.join(OPTIONS)}")
-        names = [r.name for r in radars]
-        if capture.radar not in names:
-            raise FormatError(f"capture {capture.path!r}: radar {capture.radar!r} is not in the manifest ({names})")
-        self.radar_index = names.index(capture.radar)
-        self.model = radars[self.radar_index].model
+        self.options = capture_options(capture, OPTIONS, "ti-dca1000")
+        self.radar_index, self.model = capture_radar(capture, radars)
         if self.model not in _DEVICE_NAMES:
             raise FormatError(
                 f"capture {capture.path!r}: radar model {self.model!r} is not a DCA1000 single-chip board; "
