@@ -102,7 +102,7 @@ ALGORITHMS: dict[str, AlgorithmSpec] = {
         "fmcw", True, _hydra_compute, scoring.score_hydra,
     ),
     "mpl": AlgorithmSpec(
-        "mpl", _mpl_params, ("mpl", "sigma-superposition"), "mpl", "uwb", False, _mpl_compute,
+        "mpl", _mpl_params, ("mpl", "sigma-superposition", "mpl-beam"), "mpl", "uwb", False, _mpl_compute,
         lambda r, t, v: scoring.score_point_sets(r, t, v, squared=False),
     ),
     "muldar": AlgorithmSpec(
@@ -219,7 +219,7 @@ def run_unit(store_url: str, alg: str, unit: Unit, params: dict, sweep_id: str =
     result = spec.compute(ds, unit, p, background)
     seconds = time.perf_counter() - t0
     truth = _truth_for(ds, unit.trial)
-    produced = [v for v in spec.variants if v in (result.extra.get("variants") or spec.variants)]
+    produced = _produced(spec, result)
     metric_rows = spec.score(result, truth, produced)
     code = code_version()
     common = {
@@ -250,6 +250,15 @@ def run_unit(store_url: str, alg: str, unit: Unit, params: dict, sweep_id: str =
         rs.write_part(store.loc, "metrics", mrows, sweep_id=sweep_id, algorithm=alg, run_key=rk)
     return {"unit": asdict(unit), "run_keys": {v: keys[v] for v in produced}, "detections": n_det,
             "seconds": seconds, "product": product, "skipped": False}
+
+
+def _produced(spec: AlgorithmSpec, result: AlgorithmResult) -> list[str]:
+    """The variants a result holds: what the op says, else every Hydra stage, else those with a map."""
+    if result.extra.get("variants"):
+        return [v for v in spec.variants if v in result.extra["variants"]]
+    if spec.name == "hydra":
+        return list(spec.variants)
+    return [v for v in spec.variants if v in result.maps.data_vars]
 
 
 def _truth_for(ds: xr.Dataset, trial: str) -> list[dict]:

@@ -22,7 +22,6 @@ class SimulatedCapture:
 
     ``arrays`` holds the complex baseband (e.g. ``{"iq": ndarray}``; per radar for
     multi-radar formats) and ``writer_kwargs`` the writer's keyword arguments.
-    ``truth_iq`` optionally keeps the unquantised baseband for tests.
     """
 
     format: str

@@ -13,7 +13,7 @@ SWEEP_ID_RE = re.compile(r"^[a-z][a-z0-9_-]*$")
 ALGORITHMS = ("hydra", "mpl", "muldar")
 VARIANTS = {
     "hydra": ("single-bounce", "double-bounce", "triple-bounce", "baseline"),
-    "mpl": ("mpl", "sigma-superposition", "mpl-beam-weighted"),
+    "mpl": ("mpl", "sigma-superposition", "mpl-beam"),
     "muldar": ("muldar", "mono", "multi"),
 }
 METRICS = (

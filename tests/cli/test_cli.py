@@ -72,3 +72,33 @@ def test_real_subprocess(tmp_path, store_root):
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "cannot read manifest" in r.stderr
     r = subprocess.run([str(exe), "ingest", str(tmp_path / "missing.yaml"), "--store", store_root, "--debug"], capture_output=True, text=True, timeout=120)
     assert r.returncode != 0 and "Traceback" in r.stderr
+
+
+def test_manifest_init_and_plot_capture(tmp_path, store_root):
+    import numpy as np
+
+    from radarflow.catalog.formats.xethru import write_xethru_datafloat
+
+    folder = tmp_path / "rec"
+    folder.mkdir()
+    rng = np.random.default_rng(0)
+    frames = (rng.standard_normal((60, 30)) + 1j * rng.standard_normal((60, 30))).astype("complex64")
+    write_xethru_datafloat(folder / "xethru_datafloat_20260101_000000.dat", frames, frame_counter=np.arange(60) + 5)
+    r = runner.invoke(app, ["manifest", "init", str(folder), "--json"])
+    assert r.exit_code == 0, r.output
+    gaps = json.loads(r.stdout)["gaps"]
+    assert gaps and (folder / "experiment.yaml").exists()
+    assert runner.invoke(app, ["manifest", "init", str(folder)]).exit_code == 2  # no silent overwrite
+    text = (folder / "experiment.yaml").read_text()
+    r = runner.invoke(app, ["ingest", str(folder / "experiment.yaml"), "--store", store_root])
+    assert r.exit_code == 2 and ("FILL_ME" in r.stderr or "fps" in r.stderr), r.stderr  # the gaps must be filled first
+    assert "FILL_ME" in text
+    ds = spec_uwb()
+    m = write_native_experiment(tmp_path / "e", ds, "plot-exp")
+    assert runner.invoke(app, ["ingest", str(m), "--store", store_root]).exit_code == 0
+    r = runner.invoke(app, ["plot", "capture", "--experiment", "plot-exp", "--pose", "1", "--store", store_root, "--out", str(tmp_path / "png")])
+    assert r.exit_code == 0, r.output
+    png = Path(r.stdout.strip())
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    r = runner.invoke(app, ["plot", "capture", "--experiment", "plot-exp", "--trial", "nope", "--store", store_root])
+    assert r.exit_code == 2 and "trial 'nope'" in r.stderr

@@ -1,0 +1,128 @@
+"""Reproduce the TTW paper's configuration comparison (Fig. 3) on simulated scenes, no store needed.
+
+For every seed, one scene (3-5 seated people, cycling with the seed) is
+simulated in all eight settings: line of sight / 25 cm brick wall x 3 / 5
+positions x without / with 12 x 30 deg rotation (the same people in every
+setting of a seed), localized with the default :class:`MplParams`, and scored
+with the Chamfer distance (eq. 8).  Prints a JSON report: per setting and per
+configuration (LOS and wall pooled, as the paper's Fig. 3 curves) the
+90th-percentile Chamfer with a bootstrap 95 % interval over seeds, the mean
+person-count error, the paper's ratios next to ours, the
+sigma-superposition baseline and (with ``--param beam_weighted=true``) the
+beam-weighted variant.
+
+Usage: ``python benchmarks/repro_mpl.py [--seeds 20] [--param key=value ...] [--out FILE]``.
+Exits non-zero when a ratio misses the project's target.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+import numpy as np
+
+from radarflow.ops.metrics import chamfer
+from radarflow.ops.mpl import MplParams, mpl_localize
+from radarflow.ops.scenarios_ttw import build_ttw, simulated_dataset, truth_xy
+
+CONFIGS = {"3pos": ("3", "false"), "3pos+rot": ("3", "true"), "5pos": ("5", "false"), "5pos+rot": ("5", "true")}
+PAPER = {"5pos vs 3pos": 1.42, "3pos+rot vs 3pos": 1.22, "5pos+rot vs 3pos": 2.19}
+TARGET = {"5pos vs 3pos": 1.3, "3pos+rot vs 3pos": 1.15, "5pos+rot vs 3pos": 1.8}
+
+
+def p90_ci(values: np.ndarray, rng: np.random.Generator, n_boot: int = 2000) -> tuple[float, float, float]:
+    v = np.asarray(values, float)
+    boots = np.percentile(rng.choice(v, size=(n_boot, len(v)), replace=True), 90, axis=1)
+    return float(np.percentile(v, 90)), float(np.percentile(boots, 2.5)), float(np.percentile(boots, 97.5))
+
+
+def run(seeds: int, params: MplParams, duration_s: float) -> dict:
+    rows = []
+    for seed in range(seeds):
+        people = 3 + seed % 3
+        for wall in (False, True):
+            for cfg, (npos, rot) in CONFIGS.items():
+                exp = build_ttw(seed, {"positions": npos, "rotation": rot, "people": str(people),
+                                       "duration_s": str(duration_s)}, wall=wall)
+                ds = simulated_dataset(exp)
+                res = mpl_localize(ds.sel(trial="t000"), params)
+                tr = truth_xy(exp, "t000")
+                for variant in sorted({d.variant for d in res.detections} | {"mpl", "sigma-superposition"}):
+                    det = np.array([[d.x_m, d.y_m] for d in res.by_variant(variant)]).reshape(-1, 2)
+                    rows.append({"seed": seed, "wall": wall, "config": cfg, "variant": variant, "people": people,
+                                 "chamfer": chamfer(tr, det), "count_error": abs(len(det) - people)})
+    return summarise(rows)
+
+
+def summarise(rows: list[dict]) -> dict:
+    rng = np.random.default_rng(0)
+    out: dict = {"settings": {}, "configs": {}, "baseline": {}}
+    pairs = [("mpl", "configs"), ("sigma-superposition", "baseline")]
+    if any(r["variant"] == "mpl-beam" for r in rows):
+        out["beam_weighted"] = {}
+        pairs.append(("mpl-beam", "beam_weighted"))
+    for variant, key in pairs:
+        for cfg in CONFIGS:
+            sel = [r for r in rows if r["config"] == cfg and r["variant"] == variant]
+            ch = np.array([r["chamfer"] for r in sel])
+            p90, lo, hi = p90_ci(ch, rng)
+            out[key][cfg] = {"p90_m": round(p90, 4), "ci95_m": [round(lo, 4), round(hi, 4)],
+                             "median_m": round(float(np.median(ch)), 4),
+                             "count_error": round(float(np.mean([r["count_error"] for r in sel])), 3)}
+            if variant == "mpl":
+                for wall in (False, True):
+                    s2 = [r for r in sel if r["wall"] == wall]
+                    c2 = np.array([r["chamfer"] for r in s2])
+                    p, lo2, hi2 = p90_ci(c2, rng)
+                    out["settings"][f"{'wall' if wall else 'los'}/{cfg}"] = {
+                        "p90_m": round(p, 4), "ci95_m": [round(lo2, 4), round(hi2, 4)],
+                        "median_m": round(float(np.median(c2)), 4),
+                        "count_error": round(float(np.mean([r["count_error"] for r in s2])), 3)}
+    c = out["configs"]
+    ratios = {
+        "5pos vs 3pos": c["3pos"]["p90_m"] / c["5pos"]["p90_m"],
+        "3pos+rot vs 3pos": c["3pos"]["p90_m"] / c["3pos+rot"]["p90_m"],
+        "5pos+rot vs 3pos": c["3pos"]["p90_m"] / c["5pos+rot"]["p90_m"],
+    }
+    los = [r["chamfer"] for r in rows if r["variant"] == "mpl" and not r["wall"]]
+    wall = [r["chamfer"] for r in rows if r["variant"] == "mpl" and r["wall"]]
+    ratios["wall vs los (p90, want <= 1.5)"] = float(np.percentile(wall, 90) / np.percentile(los, 90))
+    out["ratios"] = {k: {"ours": round(v, 3), "paper": PAPER.get(k), "target": TARGET.get(k, 1.5)} for k, v in ratios.items()}
+    ok = all(ratios[k] >= t for k, t in TARGET.items()) and ratios["wall vs los (p90, want <= 1.5)"] <= 1.5
+    out["targets_met"] = bool(ok)
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=20)
+    ap.add_argument("--duration-s", type=float, default=30.0)
+    ap.add_argument("--param", action="append", default=[], help="MplParams override key=value (JSON value)")
+    ap.add_argument("--out", default=None)
+    a = ap.parse_args(argv)
+    kw = {}
+    for p in a.param:
+        k, v = p.split("=", 1)
+        try:
+            kw[k] = json.loads(v)
+        except json.JSONDecodeError:
+            kw[k] = v
+    params = MplParams(**kw)
+    t0 = time.perf_counter()
+    rep = run(a.seeds, params, a.duration_s)
+    rep["seeds"] = a.seeds
+    rep["params"] = json.loads(params.model_dump_json())
+    rep["seconds"] = round(time.perf_counter() - t0, 1)
+    text = json.dumps(rep)
+    print(text)
+    if a.out:
+        with open(a.out, "w") as f:
+            f.write(json.dumps(rep, indent=1))
+    return 0 if rep["targets_met"] else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

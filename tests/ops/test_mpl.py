@@ -1,0 +1,285 @@
+"""The MPL algorithm (TTW paper eqs. 4-7), its fast/exact twins and the entry point on simulated data."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from radarflow.ops.metrics import chamfer, precision_recall
+from radarflow.ops.mpl import (
+    MplParams,
+    combine_subsets,
+    default_min_subset,
+    extract_people,
+    mpl_localize,
+    peak_set,
+    radial_tables,
+    range_union,
+    ring_map_exact,
+    ring_maps,
+    sigma_superposition_map,
+)
+from radarflow.ops.scenarios_ttw import build_ttw, simulated_dataset, truth_xy
+
+
+@pytest.fixture(scope="module")
+def los5():
+    exp = build_ttw(0, {"positions": "5", "people": "3", "duration_s": "12"}, wall=False)
+    return exp, simulated_dataset(exp)
+
+
+@pytest.fixture(scope="module")
+def wall5():
+    exp = build_ttw(0, {"positions": "5", "people": "3", "duration_s": "12"}, wall=True)
+    return exp, simulated_dataset(exp)
+
+
+def _xy(res, variant="mpl"):
+    return np.array([[d.x_m, d.y_m] for d in res.by_variant(variant)]).reshape(-1, 2)
+
+
+# ------------------------------------------------------------------- eqs. 4-5
+
+
+def test_peak_set_golden():
+    s = np.array([0.0, 3, 1, 1, 5, 2, 0, 0, 4])
+    assert peak_set(s, window=1).tolist() == [1, 4, 8]
+    assert peak_set(s, window=3).tolist() == [4, 8]
+    assert peak_set(s, window=1, min_ratio=4.0).tolist() == [4, 8]  # median 1 -> sigma >= 4
+    assert peak_set(np.array([1.0, np.nan, 0.5, 0.7]), window=1).tolist() == [0, 3]  # NaN bins are skipped
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.floats(0, 10, allow_nan=False), min_size=3, max_size=40), st.integers(1, 5))
+def test_peak_set_matches_definition(values, w):
+    s = np.array(values)
+    want = [d for d in range(len(s)) if s[d] > 0 and all(s[d] >= s[l] for l in range(max(d - w, 0), min(d + w, len(s) - 1) + 1))]
+    assert peak_set(s, window=w).tolist() == want
+
+
+def test_peak_set_errors():
+    with pytest.raises(ValueError, match=r"sigma has shape \(2, 2\)"):
+        peak_set(np.zeros((2, 2)), window=1)
+    with pytest.raises(ValueError, match="window=0 must be >= 1"):
+        peak_set(np.zeros(4), window=0)
+
+
+def test_range_union():
+    assert range_union([np.array([2.0, 1.0]), np.array([2.0, 3.5]), np.array([])]).tolist() == [1.0, 2.0, 3.5]
+    assert range_union([]).size == 0
+
+
+# ------------------------------------------------------------------- eqs. 6-7
+
+
+def test_combine_subsets_is_the_sum_of_products():
+    rng = np.random.default_rng(0)
+    maps = rng.uniform(0, 2, (5, 3, 4))
+    want = np.zeros((3, 4))
+    for k in (3, 4, 5):
+        for sub in itertools.combinations(range(5), k):
+            want += np.prod(maps[list(sub)], axis=0)
+    np.testing.assert_allclose(combine_subsets(maps, min_subset=3), want)
+    with pytest.raises(ValueError, match="min_subset \\(n_p\\) = 6; valid: 1..5"):
+        combine_subsets(maps, min_subset=6)
+
+
+def test_default_min_subset():
+    assert [default_min_subset(p) for p in (1, 2, 3, 5)] == [1, 2, 3, 4]
+
+
+def test_ring_map_exact_is_eq6():
+    x = np.array([0.0, 1.0, 2.0])
+    m = ring_map_exact(x, np.array([0.0]), np.zeros(2), np.array([1.0, 2.0]), sigma=0.5)
+    def g(rho):
+        return sum(np.exp(-((rho - r) ** 2) / 0.5) / np.sqrt(2 * np.pi * 0.25) for r in (1.0, 2.0))
+    np.testing.assert_allclose(m[0], g(x))
+
+
+@pytest.mark.parametrize("n_p", [1, 2, 3])
+@pytest.mark.parametrize("beam", [False, True])
+def test_fast_rings_match_exact(n_p, beam):
+    rng = np.random.default_rng(n_p)
+    x = np.arange(-2.0, 2.0, 0.013)
+    y = np.arange(0.0, 4.0, 0.017)
+    centres = np.array([[-1.0, 0.0], [0.0, 0.1], [1.0, 0.0]])
+    rings = [rng.uniform(1.0, 4.0, 6) for _ in centres]
+    yaws = [rng.uniform(0, 2 * np.pi, 6) for _ in centres] if beam else None
+    fast, _ = ring_maps(x, y, centres, rings, sigma=0.05, min_subset=n_p, ring_yaw_rad=yaws)
+    exact, _ = ring_maps(x, y, centres, rings, sigma=0.05, min_subset=n_p, ring_yaw_rad=yaws, method="exact")
+    assert exact.max() > 0
+    assert np.abs(fast - exact).max() < 1e-3 * exact.max()
+
+
+def test_per_position_maps_and_tables():
+    x = np.linspace(-1, 1, 41)
+    centres = np.array([[0.0, 0.0], [0.5, 0.0]])
+    rings = [np.array([0.7]), np.array([0.4, 0.9])]
+    s, per = ring_maps(x, x, centres, rings, min_subset=1, per_position=True)
+    _, per_exact = ring_maps(x, x, centres, rings, min_subset=1, per_position=True, method="exact")
+    np.testing.assert_allclose(per, per_exact, atol=1e-4 * per_exact.max())
+    np.testing.assert_allclose(s, combine_subsets(per_exact, min_subset=1), atol=1e-3 * s.max())
+    tab, step = radial_tables(rings, sigma=0.05)
+    assert tab.shape[0] == 2 and tab[0, int(round(0.7 / step))] == pytest.approx(1 / np.sqrt(2 * np.pi * 0.05**2))
+
+
+def test_ring_maps_errors():
+    x = np.zeros(3)
+    with pytest.raises(ValueError, match="got 1 ring sets for 2 positions"):
+        ring_maps(x, x, np.zeros((2, 2)), [np.ones(1)])
+    with pytest.raises(ValueError, match=r"centres has shape \(2,\)"):
+        ring_maps(x, x, np.zeros(2), [np.ones(1)])
+    with pytest.raises(ValueError, match="method='slow'"):
+        ring_maps(x, x, np.zeros((1, 2)), [np.ones(1)], min_subset=1, method="slow")
+
+
+def test_sigma_superposition_fast_matches_exact():
+    rng = np.random.default_rng(3)
+    x = np.arange(-3, 3, 0.05)
+    y = np.arange(0, 6, 0.05)
+    r = 0.18 + np.arange(120) * 0.0514
+    centres = np.repeat(np.array([[-1.0, 0.0], [1.0, 0.0]]), 3, axis=0)
+    sig = [rng.uniform(0, 1, 120) for _ in centres]
+    a = sigma_superposition_map(x, y, centres, [r] * 6, sig)
+    b = sigma_superposition_map(x, y, centres, [r] * 6, sig, method="exact")
+    np.testing.assert_allclose(a, b, atol=1e-9)
+
+
+# ------------------------------------------------------------------- extraction
+
+
+def test_extract_people_splits_close_blobs():
+    x = np.arange(0, 3, 0.01)
+    y = np.arange(0, 2, 0.01)
+    gx, gy = np.meshgrid(x, y)
+    m = sum(a * np.exp(-((gx - cx) ** 2 + (gy - cy) ** 2) / (2 * 0.06**2))
+            for a, cx, cy in [(1.0, 1.0, 1.0), (0.8, 1.25, 1.0), (0.5, 2.5, 0.5)])
+    xy, score, tau = extract_people(m, x, y, percentile=95, mode="peaks", min_separation_m=0.15)
+    assert len(xy) == 3 and score[0] == pytest.approx(1.0, rel=1e-3)
+    np.testing.assert_allclose(xy, [[1.0, 1.0], [1.25, 1.0], [2.5, 0.5]], atol=0.01)
+    xy_r, _, _ = extract_people(m, x, y, percentile=95, mode="regions")
+    assert len(xy_r) == 2  # the two close blobs form one region above tau: one weighted centroid
+    assert 1.0 < xy_r[0, 0] < 1.25
+    assert tau == pytest.approx(np.percentile(m, 95))
+    with pytest.raises(ValueError, match=r"intensity has shape \(200, 300\); expected"):
+        extract_people(m, y, x)
+    with pytest.raises(ValueError, match="mode='blobs'"):
+        extract_people(m, x, y, mode="blobs")
+
+
+# ------------------------------------------------------------------- entry point, simulated physics
+
+
+def test_mpl_finds_seated_people_los(los5):
+    exp, ds = los5
+    res = mpl_localize(ds.sel(trial="t000"), MplParams())
+    truth = truth_xy(exp, "t000")
+    assert chamfer(truth, _xy(res)) < 0.1
+    base = _xy(res, "sigma-superposition")
+    assert len(base) > 0
+    assert chamfer(truth, _xy(res)) < chamfer(truth, base)
+    m = res.maps
+    assert m["mpl"].dims == ("y", "x") and m["sigma-superposition"].dims == ("y", "x")
+    for v in ("mpl", "sigma-superposition"):
+        assert m[v].attrs["units"] and m[v].attrs["long_name"] and m[v].attrs["tau"] > 0
+    assert m.x.attrs["units"] == "m" and m.sizes["position"] == 5
+    assert {d.variant for d in res.detections} == {"mpl", "sigma-superposition"}
+    assert all(d.score_unit == "intensity" and d.order is None for d in res.detections)
+
+
+def test_mpl_through_wall_pushes_estimates_away(wall5, los5):
+    """A 25 cm wall delays every echo (~18 cm one way), so estimates move away from the radars."""
+    exp, ds = wall5
+    res = mpl_localize(ds.sel(trial="t000"), MplParams())
+    truth = truth_xy(exp, "t000")
+    det = _xy(res)
+    assert chamfer(truth, det) < 0.35
+    nearest = det[np.argmin(np.linalg.norm(det[:, None] - truth[None], axis=-1), axis=0)]
+    assert 0.05 < float(np.mean(nearest[:, 1] - truth[:, 1])) < 0.4
+    rng = res.extra["ranges_m"]["x4/2"]
+    los_rng = mpl_localize(los5[1].sel(trial="t000"), MplParams()).extra["ranges_m"]["x4/2"]
+    shift = np.min(np.abs(np.subtract.outer(rng, los_rng)), axis=1)
+    assert len(rng) == len(los_rng) and 0.1 < np.max(np.array(rng) - np.array(los_rng)) < 0.3
+    assert shift.max() < 0.3
+
+
+def test_fast_and_exact_give_the_same_people(los5):
+    trial = los5[1].sel(trial="t000")
+    p = dict(extent_m=(-2.0, 2.0, 1.5, 4.5), resolution_m=0.03)
+    a = mpl_localize(trial, MplParams(**p))
+    b = mpl_localize(trial, MplParams(**p, method="exact"))
+    np.testing.assert_allclose(a.maps["mpl"], b.maps["mpl"], rtol=0, atol=1e-3 * float(b.maps["mpl"].max()))
+    np.testing.assert_allclose(_xy(a), _xy(b), atol=0.031)
+
+
+def test_numpy_and_dask_inputs_agree(los5):
+    trial = los5[1].sel(trial="t000")
+    p = MplParams(extent_m=(-2.0, 2.0, 1.5, 4.5), resolution_m=0.03)
+    a = mpl_localize(trial, p)
+    lazy = trial.chunk({"pose": 2, "slow_time": 50, "range_bin": 70})
+    assert lazy.iq.chunks is not None
+    b = mpl_localize(lazy, p)
+    assert a.detections == b.detections
+    np.testing.assert_array_equal(a.maps["mpl"].values, b.maps["mpl"].values)
+
+
+def test_only_captured_cells_are_used(los5):
+    trial = los5[1].sel(trial="t000").copy(deep=True)
+    trial["captured"][0, 4] = False
+    trial["iq"][0, 4] = np.nan
+    res = mpl_localize(trial, MplParams())
+    assert set(res.extra["ranges_m"]) == {"x4/0", "x4/1", "x4/2", "x4/3"}
+    assert res.maps.sizes["position"] == 4
+
+
+def test_background_equal_to_the_trial_leaves_nothing(los5):
+    trial = los5[1].sel(trial="t000")
+    res = mpl_localize(trial, MplParams(), background=trial)
+    assert res.by_variant("mpl") == []
+    assert all(len(r) == 0 for r in res.extra["ranges_m"].values())
+
+
+def test_rotation_and_beam_weighted_variant():
+    exp = build_ttw(3, {"positions": "3", "rotation": "true", "people": "3", "duration_s": "6"}, wall=False)
+    trial = simulated_dataset(exp).sel(trial="t000")
+    assert trial.sizes["orientation"] == 12
+    res = mpl_localize(trial, MplParams(beam_weighted=True))
+    truth = truth_xy(exp, "t000")
+    assert {d.variant for d in res.detections} == {"mpl", "sigma-superposition", "mpl-beam"}
+    for variant, min_recall in (("mpl", 1.0), ("mpl-beam", 0.6)):
+        assert chamfer(truth, _xy(res, variant)) < 0.4
+        assert precision_recall(list(truth), _xy(res, variant), radius_m=0.3)[1] >= min_recall
+    assert res.maps["mpl-beam"].dims == ("y", "x")
+
+
+def test_params_and_input_errors(los5):
+    trial = los5[1].sel(trial="t000")
+    with pytest.raises(ValueError, match="sigma_ii"):
+        MplParams(sigma_ii=0.1)
+    with pytest.raises(ValueError, match="method"):
+        MplParams(method="slow")
+    with pytest.raises(ValueError, match="min_subset \\(n_p\\) = 6 but the trial has 5 captured radar positions"):
+        mpl_localize(trial, MplParams(min_subset=6))
+    with pytest.raises(ValueError, match="still has a 'trial' dim"):
+        mpl_localize(los5[1], MplParams())
+    with pytest.raises(ValueError, match=r"lacks variable\(s\) \['fps_hz'\]"):
+        mpl_localize(trial.drop_vars("fps_hz"), MplParams())
+    with pytest.raises(ValueError, match="extent_m=\\(1.0, 0.0, 0.0, 1.0\\)"):
+        mpl_localize(trial, MplParams(extent_m=(1.0, 0.0, 0.0, 1.0)))
+    none = trial.copy(deep=True)
+    none["captured"][:] = False
+    with pytest.raises(ValueError, match="no captured cell"):
+        mpl_localize(none, MplParams())
+
+
+def test_docstring_examples():
+    import doctest
+
+    import radarflow.ops.mpl as mod
+
+    res = doctest.testmod(mod)
+    assert res.attempted > 5 and res.failed == 0
