@@ -73,12 +73,16 @@ def _fmcw_quicklook(c: xr.Dataset, out: Path, stem: str) -> list[Path]:
     ra = ql.range_azimuth(rp.mean(axis=1), c.tx_weights.values, c.tx_pos.values[:, 1], c.rx_pos.values[:, 1], lam, az)
     ax[2].imshow(ql.db(ra), aspect="auto", origin="lower", extent=[rng[0], rng[-1], az[0], az[-1]], cmap="viridis")
     ax[2].set(xlabel="range (m)", ylabel="azimuth (deg, + left)", title="range-azimuth (delay-and-sum, all tx_configs)")
-    fig.suptitle(stem)
+    return [_save(fig, out / f"{stem}_quicklook.png", stem)]
+
+
+def _save(fig, path: Path, title: str | None = None, dpi: int = 110) -> Path:
+    if title:
+        fig.suptitle(title)
     fig.tight_layout()
-    path = out / f"{stem}_quicklook.png"
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=dpi)
     plt.close(fig)
-    return [path]
+    return path
 
 
 def _uwb_quicklook(c: xr.Dataset, out: Path, stem: str) -> list[Path]:
@@ -94,12 +98,7 @@ def _uwb_quicklook(c: xr.Dataset, out: Path, stem: str) -> list[Path]:
     ax[0].set(xlabel="slow time (s)", ylabel="range (m)", title="|baseband| (dropped frames blank)")
     ax[1].plot(rng, sig)
     ax[1].set(xlabel="range (m)", ylabel="std over slow time", title="breathing-band (0.1-0.8 Hz) variance profile")
-    fig.suptitle(stem)
-    fig.tight_layout()
-    path = out / f"{stem}_quicklook.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return [path]
+    return [_save(fig, out / f"{stem}_quicklook.png", stem)]
 
 
 def _products_for(store: Store, experiment: str, algorithm: str, trial: str | None) -> list[tuple[str, xr.Dataset]]:
