@@ -187,8 +187,15 @@ def plan_units(store: Store, alg: str, experiment: str, trials: list[str] | None
     return units
 
 
-def unit_run_keys(store: Store, alg: str, unit: Unit, params_resolved: dict, data_version: str | None = None) -> dict[str, str]:
+def expected_variants(alg: str, params_resolved: dict) -> list[str]:
+    """The variants one run of ``alg`` with these parameters produces (its run keys)."""
     spec = algorithm(alg)
+    if alg == "mpl" and not params_resolved.get("beam_weighted"):
+        return [v for v in spec.variants if v != "mpl-beam"]
+    return list(spec.variants)
+
+
+def unit_run_keys(store: Store, alg: str, unit: Unit, params_resolved: dict, data_version: str | None = None) -> dict[str, str]:
     dv = data_version or store.data_version(unit.experiment, list(unit.cells + unit.background))
     return {
         v: make_run_key(
@@ -196,7 +203,7 @@ def unit_run_keys(store: Store, alg: str, unit: Unit, params_resolved: dict, dat
             orientation_deg=unit.orientation_deg, data_version=dv, algorithm=alg, variant=v,
             params=params_resolved, code_version=code_version(),
         )
-        for v in spec.variants
+        for v in expected_variants(alg, params_resolved)
     }
 
 
@@ -219,7 +226,7 @@ def run_unit(store_url: str, alg: str, unit: Unit, params: dict, sweep_id: str =
     result = spec.compute(ds, unit, p, background)
     seconds = time.perf_counter() - t0
     truth = _truth_for(ds, unit.trial)
-    produced = _produced(spec, result)
+    produced = [v for v in expected_variants(alg, resolved) if v in _produced(spec, result)]
     metric_rows = spec.score(result, truth, produced)
     code = code_version()
     common = {

@@ -18,8 +18,8 @@ import radarflow.schemas
 
 PACKAGES = [radarflow.schemas, radarflow.ops, radarflow.catalog, radarflow.flows, radarflow.cli]
 MODULES = sorted(
-    f"{pkg.__name__}.{m.name}" for pkg in PACKAGES for m in pkgutil.walk_packages(pkg.__path__) if not m.ispkg
-) + ["radarflow.catalog.formats." + m.name for m in pkgutil.iter_modules(importlib.import_module("radarflow.catalog.formats").__path__)]
+    m.name for pkg in PACKAGES for m in pkgutil.walk_packages(pkg.__path__, prefix=pkg.__name__ + ".") if not m.ispkg
+)
 
 
 @pytest.mark.parametrize("name", sorted(set(MODULES)))
