@@ -2,8 +2,8 @@
 
 Generates the capture (the generator of ``bench_dca1000_read.py``), then in the
 same run measures ``cp`` of the file (the reference) and ``Store.ingest`` of a
-manifest naming it, in a child process whose peak RSS is read with
-``getrusage(RUSAGE_CHILDREN)``.  Ingest includes probing, sha256 of the source
+manifest naming it, in a child process that reports its own peak RSS
+(``getrusage(RUSAGE_SELF)``; the time includes its interpreter start-up and imports).  Ingest includes probing, sha256 of the source
 for the ledger, int16 -> complex64 conversion and zarr v3 writes (zstd).
 
 Prints one JSON line; exits 1 when a target is missed (>= 100 MB/s of raw
@@ -15,7 +15,6 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import json
-import resource
 import shutil
 import subprocess
 import sys
@@ -54,11 +53,17 @@ def main() -> int:
         shutil.copyfile(path, Path(tmp) / "copy.bin")
         cp_s = time.perf_counter() - t0
         (Path(tmp) / "copy.bin").unlink()
-        code = "import sys; from radarflow.catalog.store import Store; print(Store(sys.argv[2]).ingest(sys.argv[1]).message)"
+        # the ingest child reports its own peak RSS (RUSAGE_CHILDREN would include the generator's mapping)
+        code = (
+            "import sys, resource; from radarflow.catalog.store import Store\n"
+            "print(Store(sys.argv[2]).ingest(sys.argv[1]).message, file=sys.stderr)\n"
+            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)"
+        )
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-c", code, str(raw / "experiment.yaml"), str(Path(tmp) / "store")], check=True)
+        res = subprocess.run([sys.executable, "-c", code, str(raw / "experiment.yaml"), str(Path(tmp) / "store")],
+                             check=True, capture_output=True, text=True)
         ingest_s = time.perf_counter() - t0
-        rss_gb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024 / 2**30
+        rss_gb = int(res.stdout.split()[-1]) * 1024 / 2**30
     mb_s = size / 1e6 / ingest_s
     out = {
         "benchmark": "ingest_dca1000", "raw_bytes": size, "frames": n_frame, "ingest_s": round(ingest_s, 2),
