@@ -70,6 +70,7 @@ def ingest(
     debug: DebugOpt = False,
 ) -> None:
     """Validate a manifest and every raw file, then ingest the captures (atomic per cell, idempotent)."""
+    from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
     from radarflow.catalog.store import Store
@@ -77,7 +78,7 @@ def ingest(
     s = Store(store_root(store))
     with Progress(
         TextColumn("ingest {task.description}"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
-        transient=True, disable=json_out,
+        transient=True, disable=json_out, console=Console(stderr=True),
     ) as bar:
         task = bar.add_task("cells", total=None)
 

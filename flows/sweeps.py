@@ -199,8 +199,10 @@ def sweep_body(spec_path: str, store_url: str, resume: bool, progress: bool, sub
     _record(store, spec, jobs, "running")
     futures = [submit(store_url, spec.algorithm, j, spec.sweep_id, resume) for j in jobs]
     done = skipped = 0
+    from rich.console import Console
+
     with Progress(TextColumn(f"sweep {spec.sweep_id}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                  TimeRemainingColumn(), disable=not progress) as bar:
+                  TimeRemainingColumn(), disable=not progress, console=Console(stderr=True)) as bar:
         t = bar.add_task("tasks", total=len(futures))
         for fut in as_completed(futures):
             res = fut.result()
