@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 from typing import Annotated
 
@@ -78,7 +79,7 @@ def ingest(
     s = Store(store_root(store))
     with Progress(
         TextColumn("ingest {task.description}"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
-        transient=True, disable=json_out, console=Console(stderr=True),
+        transient=True, disable=json_out or not sys.stderr.isatty(), console=Console(stderr=True),
     ) as bar:
         task = bar.add_task("cells", total=None)
 

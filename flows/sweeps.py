@@ -30,6 +30,7 @@ import hashlib
 import itertools
 import json
 import logging
+import sys
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any, Literal
@@ -202,7 +203,7 @@ def sweep_body(spec_path: str, store_url: str, resume: bool, progress: bool, sub
     from rich.console import Console
 
     with Progress(TextColumn(f"sweep {spec.sweep_id}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                  TimeRemainingColumn(), disable=not progress, console=Console(stderr=True)) as bar:
+                  TimeRemainingColumn(), disable=not progress or not sys.stderr.isatty(), console=Console(stderr=True)) as bar:
         t = bar.add_task("tasks", total=len(futures))
         for fut in as_completed(futures):
             res = fut.result()
