@@ -177,13 +177,14 @@ def analyse_muldar(store: Store, sweep_id: str) -> list[dict]:
         if "mono" in d and "muldar" in d:
             r = ratio_ci(d["muldar"], d["mono"], np.mean)
             red = (1 - r[0], 1 - r[2], 1 - r[1])
-            reductions.append(red[0])
+            if mat in paper:  # the paper's average is over the five planar materials
+                reductions.append(red[0])
             out.append(_row(f"{mat}: 1 - mean(MULDAR)/mean(Mono) chamfer_sq", red, paper.get(mat, ""), "1"))
         if "multi" in d and "muldar" in d:
             r = ratio_ci(d["muldar"], d["multi"], np.mean)
             out.append(_row(f"{mat}: mean(MULDAR)/mean(Multi) chamfer_sq", r, "MULDAR below Multi", "1"))
     if reductions:
-        out.append(_row("average reduction over materials", (float(np.mean(reductions)),) * 3, "66.79% (authors' files ~59%; target >= 50%)", "1"))
+        out.append(_row(f"average reduction over the {len(reductions)} planar materials", (float(np.mean(reductions)),) * 3, "66.79% (authors' files ~59%; target >= 50%)", "1"))
     return out
 
 
