@@ -25,6 +25,7 @@ finishes the rest.  ``overwrite=True`` is the only way to replace data.
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import hashlib
 import json
@@ -669,9 +670,11 @@ def _plan(m: Manifest, base: Path, mpath: Path) -> _Plan:
     orientations: dict[float, None] = {}
     trials: dict[str, None] = {}
     cells: list[Cell] = []
+    coords: list[tuple[int, float, str]] = []  # (pose, orientation_deg, trial) of each cell
     background = []
     for i, reader, parts in probes:
         cap = m.captures[i]
+        sources = reader.sources()  # once per capture: every part of it shares the files
         for part in parts:
             pose, orient, trial = part.cell if part.cell is not None else (cap.pose, float(cap.orientation_deg or 0.0), cap.trial)
             if part.radar not in names:
@@ -679,20 +682,17 @@ def _plan(m: Manifest, base: Path, mpath: Path) -> _Plan:
                 continue
             orientations.setdefault(float(orient), None)
             trials.setdefault(trial, None)
-            cells.append(Cell((names.index(part.radar), pose, 0, 0), cell_key(part.radar, pose, orient, trial), i, reader, part, reader.sources()))
+            cells.append(Cell((names.index(part.radar), pose, 0, 0), cell_key(part.radar, pose, orient, trial), i, reader, part, sources))
+            coords.append((pose, float(orient), trial))
             if cap.background:
                 background.append({"radar": part.radar, "pose": pose, "orientation_deg": float(orient), "trial": trial})
     _fail(errors, mpath)
     olist, tlist = sorted(orientations), list(trials)
-    for c in cells:
-        pose, orient, trial = c.part.cell if c.part.cell is not None else (
-            m.captures[c.capture_index].pose,
-            float(m.captures[c.capture_index].orientation_deg or 0.0),
-            m.captures[c.capture_index].trial,
-        )
-        c.index = (c.index[0], pose, olist.index(float(orient)), tlist.index(trial))
-    keys = [c.key for c in cells]
-    dup = next((k for k in keys if keys.count(k) > 1), None)
+    o_index, t_index = {o: k for k, o in enumerate(olist)}, {t: k for k, t in enumerate(tlist)}
+    for c, (pose, orient, trial) in zip(cells, coords):
+        c.index = (c.index[0], pose, o_index[orient], t_index[trial])
+    counts = collections.Counter(c.key for c in cells)
+    dup = next((k for k, n in counts.items() if n > 1), None)
     if dup:
         _fail([f"cell {dup!r} is filled by more than one capture; give each capture its own pose/orientation/trial"], mpath)
     per_radar, static = (_fmcw_constants if m.kind == "fmcw" else _uwb_constants)(m, radars, cells, errors)

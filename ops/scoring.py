@@ -7,9 +7,9 @@ the flow adds the identity columns.  Set-level metrics use ``target_id = "all"``
   distance from the target to the detections of order <= the variant's order
   (the paper's metric), plus ``detections``, ``precision_0p3``, ``recall_0p3``
   because a minimum distance alone rewards false alarms.  The ``baseline``
-  variant is scored on its own detections.  ``beyond_fov`` targets get their own
-  rows; the flag is kept in ``target_id`` as ``<id>`` and summarised by the
-  ``results summary`` queries through the truth stored with the experiment.
+  variant is scored on its own detections.  Every target gets its own row
+  (``target_id`` = its truth id); analyses select the ``beyond_fov`` ones through
+  the truth stored with the experiment (see ``flows/reproduce.py``).
 * MPL (TTW paper eq. 8): ``chamfer`` between the estimated people and the true
   positions, ``detections`` (the person count) and precision/recall at 0.3 m.
 * MULDAR: ``chamfer_sq`` (m^2, the MULDAR definition) and ``chamfer`` (m)
