@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import xarray as xr
 import yaml
 
 from radarflow.catalog import results as rs
@@ -27,6 +28,17 @@ def _plan(alg: str, quick: bool) -> dict:
         seeds = [0] if quick else [0, 1]
         exps = [{"scenario": f"hydra-fig12-setup{k}", "seeds": seeds, "set": grid} for k in (1, 2, 3)]
         exps += [{"scenario": "hydra-fig9", "seeds": seeds}, {"scenario": "hydra-fig11", "seeds": seeds}]
+        # Fig. 16(a): double-bounce RSS over range, per reflector material (Fig. 14(a) setup)
+        exps += [{"scenario": "hydra-fig14", "seeds": [0], "set": {"setup": "a", "reflector": k}}
+                 for k in ("trashcan", "human", "chair")]
+        # Fig. 17(b)-(c): more reflectors, wider beam sweeps
+        pos = {"positions": "6"} if quick else {}
+        counts = ("1", "2", "4") if quick else ("1", "2", "3", "4")
+        sweeps = ("10", "40") if quick else ("10", "20", "40", "60")
+        exps += [{"scenario": "hydra-fig17", "seeds": [0], "set": {"layout": "count", "reflectors": n, **pos}}
+                 for n in counts]
+        exps += [{"scenario": "hydra-fig17", "seeds": [0], "set": {"layout": "sweep", "sweep_deg": h, **pos}}
+                 for h in sweeps]
         return {"algorithm": "hydra", "experiments": exps}
     if alg == "mpl":
         seeds = list(range(3 if quick else 20))
@@ -43,6 +55,7 @@ def _plan(alg: str, quick: bool) -> dict:
         angles = "-40,-20,0,20,40" if quick else "-45:45:5"
         exps = [{"scenario": "muldar-planar", "seeds": [0], "set": {"material": m, "angles": angles}}
                 for m in ("metal", "plastic", "wood", "fabric", "drywall")]
+        exps.append({"scenario": "muldar-ghost", "seeds": [0]})
         if not quick:
             exps += [{"scenario": "muldar-curve", "seeds": [0]}, {"scenario": "muldar-objects", "seeds": [0]}]
         return {"algorithm": "muldar", "experiments": exps}
@@ -116,9 +129,147 @@ def analyse_hydra(store: Store, sweep_id: str) -> list[dict]:
         vals = [r[4] for r in prec if r[2] == v and r[0].startswith("hydra-fig12")]
         if vals:
             out.append(_row(f"precision@0.3 m, {v}", bootstrap_ci(vals, np.mean), "target >= 0.5"))
+    strict = _strict_precision(store, sweep_id)
+    for v in ("double-bounce", "triple-bounce"):
+        if strict.get(v):
+            out.append(_row(f"precision@0.3 m counting reflector/wall detections as false, {v}",
+                            bootstrap_ci(strict[v], np.mean), "(strict reading, for reference)"))
     for k, vals in special.items():
         if vals:
             out.append(_row(f"{k} error", bootstrap_ci(vals, np.median), "found within 0.3 m", "m"))
+    out += _fig17(store, rows)
+    out += _fig16_power_law(store, {r[0] for r in rows if r[0].startswith("hydra-fig14")})
+    return out
+
+
+def _strict_precision(store: Store, sweep_id: str) -> dict[str, list[float]]:
+    """Fig. 12 precision at 0.3 m with every non-target detection a false alarm (the stored metric leaves
+    out detections of reflectors and walls, SPEC's "not scored" objects)."""
+    from radarflow.ops.metrics import outline_points, precision_recall, targets
+
+    con = rs.connect(store.loc)
+    dets = con.execute("SELECT experiment, trial, variant, \"order\", x_m, y_m FROM detections WHERE sweep_id = ? "
+                       "AND experiment LIKE 'hydra-fig12%' AND variant <> 'baseline'", [sweep_id]).fetchall()
+    by: dict[tuple[str, str], list[tuple]] = {}
+    for exp, trial, _v, order, x, y in dets:
+        by.setdefault((exp, trial), []).append((order, x, y))
+    out: dict[str, list[float]] = {}
+    truth_cache: dict[str, dict] = {}
+    for (exp, trial), ds_ in by.items():
+        if exp not in truth_cache:
+            truth_cache[exp] = {t["trial"]: t["objects"] for t in json.loads(store.open(exp).attrs.get("truth", "[]"))}
+        tg = targets(truth_cache[exp].get(trial, []), beyond_fov=True)
+        if not tg:
+            continue
+        for v, k in (("double-bounce", 2), ("triple-bounce", 3)):
+            xy = np.array([(x, y) for o, x, y in ds_ if o <= k], float).reshape(-1, 2)
+            prec, _ = precision_recall([outline_points(o) for o in tg], xy)
+            if np.isfinite(prec):
+                out.setdefault(v, []).append(prec)
+    return out
+
+
+def _fig17_key(store: Store, exp: str) -> tuple[str, int, float] | None:
+    import re
+
+    m = re.search(r"Fig\. 17 \((\w+)\): (\d+) reflectors, sweep \+-([\d.]+) deg", store.open(exp).attrs.get("description", ""))
+    return (m.group(1), int(m.group(2)), float(m.group(3))) if m else None
+
+
+def _fig17(store: Store, rows: list[tuple]) -> list[dict]:
+    """Fig. 17(b)-(c): Hydra's error (all orders) over the 18 human positions, by reflector count and sweep."""
+    groups: dict[tuple, list[float]] = {}
+    for exp, _trial, variant, _tid, val in rows:
+        if exp.startswith("hydra-fig17") and variant == "triple-bounce":
+            key = _fig17_key(store, exp)
+            if key:
+                groups.setdefault(key, []).append(val)
+    out = []
+    for layout, what, paper in (("count", "reflectors", "Fig. 17(b): error falls with more reflectors"),
+                                ("sweep", "sweep", "Fig. 17(c): error falls with a wider sweep")):
+        g = sorted((k, v) for k, v in groups.items() if k[0] == layout)
+        for (_, n, half), vals in g:
+            label = f"{n} reflectors" if layout == "count" else f"sweep +-{half:g} deg"
+            out.append(_row(f"fig17 median error, {label}", bootstrap_ci(vals), paper, "m", "fig17"))
+        if len(g) >= 2:
+            (k_lo, v_lo), (k_hi, v_hi) = g[0], g[-1]
+            lo = f"{k_lo[1]}" if layout == "count" else f"+-{k_lo[2]:g}"
+            hi = f"{k_hi[1]}" if layout == "count" else f"+-{k_hi[2]:g}"
+            out.append(_row(f"fig17 median error {what} {lo} / {hi}", ratio_ci(v_lo, v_hi), paper + " (target > 1)"))
+    return out
+
+
+def _fig16_power_law(store: Store, experiments: set[str]) -> list[dict]:
+    """Fig. 16(a): the double-bounce RSS against ``d_DB = (X + Y + |human|) / 2`` and its power-law exponent.
+
+    For each trial of the Fig. 14(a) setup (reflector at X on boresight, the
+    human at (2 sqrt 2 m, -45 deg)) the trial ``human-only`` is subtracted
+    from the averaged IF vectors, which leaves the paths through the
+    reflector: otherwise the human's own single-bounce return (through the
+    transmit sidelobe) leaks into the eq. (9) map along its iso-delay ellipse
+    and swamps the double-bounce value.  The RSS is then the peak of
+    ``|sigma_{p;p'}|^2`` (eq. 9, exact twin, Hann window) with ``p`` the
+    reflector's true position and ``p'`` within 0.3 m of the human (its glint
+    point is not its centre), as the paper normalises by the known geometry.
+    The exponent is the least-squares slope of log RSS on log d_DB; the
+    simulator's own law (per-leg spreading, amplitude ``1 / (X Y |human|)``)
+    fitted the same way is reported beside it, and the paper's ``d_DB^-4``.
+    """
+    from radarflow.ops.multibounce import Chirp, Elements, double_bounce
+    from radarflow.ops.range import cell_if_vectors
+    from radarflow.schemas.conventions import global_to_local
+
+    out = []
+    for exp in sorted(experiments):
+        ds = store.open(exp)
+        truth = {t["trial"]: {o["id"]: o for o in t["objects"]} for t in json.loads(ds.attrs.get("truth", "[]"))}
+        trials = [str(t) for t in ds["trial"].values]
+        if "human-only" not in trials:
+            continue
+
+        def cell_of(trial: str, ds: xr.Dataset = ds) -> xr.Dataset:
+            return ds.sel(radar=ds["radar"].values[0], pose=ds["pose"].values[0],
+                          orientation=ds["orientation"].values[0], trial=trial)
+
+        y_h, _ = cell_if_vectors(cell_of("human-only"), window="hann")
+        kind = None
+        d_db, rss, law = [], [], []
+        for trial in trials:
+            objs = truth.get(trial, {})
+            if "reflector" not in objs or "human" not in objs:
+                continue
+            kind = objs["reflector"].get("kind", kind)
+            cell = cell_of(trial)
+            pose = np.asarray(cell["pose_xy"].values, float).reshape(2)
+            yaw = float(cell["pose_yaw_deg"]) + float(cell["orientation"])
+            refl = global_to_local(np.array([[objs["reflector"]["x"], objs["reflector"]["y"]]]), pose, yaw)
+            hum = global_to_local(np.array([[objs["human"]["x"], objs["human"]["y"]]]), pose, yaw)
+            y, _ = cell_if_vectors(cell, window="hann")
+            el = Elements(np.asarray(cell["tx_pos"].transpose("tx", "xy").values, float),
+                          np.asarray(cell["rx_pos"].transpose("rx", "xy").values, float))
+            w = np.asarray(cell["tx_weights"].transpose("tx_config", "tx").values, complex)[0]
+            f0 = float(np.atleast_1d(cell["start_freq_hz"].values)[0])
+            chirp = Chirp(f0, float(cell["slope_hz_per_s"]), float(cell["sample_rate_hz"]), float(cell["adc_start_s"]),
+                          int(cell.sizes["sample"]))
+            g = np.linspace(-0.3, 0.3, 13)
+            gx, gy = np.meshgrid(g, g)
+            near = np.hypot(gx, gy).ravel() <= 0.3
+            pts = hum + np.stack([gx.ravel(), gy.ravel()], -1)[near]
+            sigma = double_bounce(y[0] - y_h[0], w, el, chirp, pts, refl, method="exact", average=True)
+            x_, y_, h_ = (float(np.hypot(*refl[0])), float(np.hypot(*(refl[0] - hum[0]))), float(np.hypot(*hum[0])))
+            d_db.append(0.5 * (x_ + y_ + h_))
+            rss.append(float(np.max(np.abs(sigma)) ** 2))
+            law.append((x_ * y_ * h_) ** -2.0)
+        if len(d_db) >= 3:
+            ld = np.log10(d_db)
+            fit = np.polyfit(ld, np.log10(rss), 1)
+            slope_sim = float(np.polyfit(ld, np.log10(law), 1)[0])
+            resid = np.log10(rss) - np.polyval(fit, ld)
+            slope = float(fit[0])
+            out.append(_row(f"fig16a double-bounce RSS exponent, {kind}", (slope, slope, slope),
+                            f"d^-4 (simulator's per-leg law fitted the same way: d^{slope_sim:.2f}; "
+                            f"fit rms {10 * float(np.sqrt(np.mean(resid ** 2))):.1f} dB, "
+                            f"d_DB {min(d_db):.2f}-{max(d_db):.2f} m)"))
     return out
 
 
@@ -185,6 +336,29 @@ def analyse_muldar(store: Store, sweep_id: str) -> list[dict]:
             out.append(_row(f"{mat}: mean(MULDAR)/mean(Multi) chamfer_sq", r, "MULDAR below Multi", "1"))
     if reductions:
         out.append(_row(f"average reduction over the {len(reductions)} planar materials", (float(np.mean(reductions)),) * 3, "66.79% (authors' files ~59%; target >= 50%)", "1"))
+    out += _muldar_ghost(store, sweep_id)
+    return out
+
+
+def _muldar_ghost(store: Store, sweep_id: str, radius_m: float = 0.1) -> list[dict]:
+    """Section 6.5 on the ``muldar-ghost`` scene: per variant, the point-cloud detections within
+    ``radius_m`` of the monostatic double-bounce ghost (:data:`GHOST_XY`) and the strongest score there
+    relative to the variant's maximum (Mono sees the ghost; MULDAR should not)."""
+    from radarflow.ops.scenarios_muldar import GHOST_XY
+
+    con = rs.connect(store.loc)
+    dets = con.execute("SELECT variant, x_m, y_m, score FROM detections WHERE sweep_id = ? "
+                       "AND experiment LIKE 'muldar-ghost%'", [sweep_id]).fetchall()
+    out = []
+    for v in ("mono", "multi", "muldar"):
+        d = np.array([(x, y, sc) for vv, x, y, sc in dets if vv == v], float).reshape(-1, 3)
+        if not len(d):
+            continue
+        near = np.hypot(d[:, 0] - GHOST_XY[0], d[:, 1] - GHOST_XY[1]) <= radius_m
+        peak = float(d[near, 2].max() / d[:, 2].max()) if near.any() else 0.0
+        out.append(_row(f"ghost: {v} detections within {radius_m:g} m of the ghost (of {len(d)})",
+                        (float(near.sum()),) * 3, "section 6.5: in Mono, gone in MULDAR", ""))
+        out.append(_row(f"ghost: {v} peak score there / {v} max", (peak,) * 3, "", ""))
     return out
 
 

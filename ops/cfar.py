@@ -177,6 +177,36 @@ def _clutter_fast(x, levt, rows, cols, mval, mvalid, starts, hw, hg, wrap, out):
                 out[i, j] = np.sort(buf[:nbuf])[need]
 
 
+@nb.njit(cache=True)
+def _levels(order, xf, okf, nr, na):
+    """Equal-population levels of the global rank ``order`` (one pass instead of ~10 numpy calls).
+
+    Returns ``levt`` (azimuth, range) int32 level per cell (-1 where invalid), the cells' rows,
+    columns, values and validity in ascending value order, and each level's start in that order.
+    """
+    size = order.size
+    levt = np.empty((na, nr), np.int32)
+    rows = np.empty(size, np.int64)
+    cols = np.empty(size, np.int64)
+    mval = np.empty(size)
+    mvalid = np.empty(size, np.bool_)
+    starts = np.zeros(_LEVELS + 1, np.int64)
+    for m in range(size):
+        p = order[m]
+        q = (m * _LEVELS) // size
+        r = p // na
+        c = p - r * na
+        rows[m] = r
+        cols[m] = c
+        mval[m] = xf[p]
+        mvalid[m] = okf[p]
+        levt[c, r] = q if okf[p] else -1
+        starts[q + 1] += 1
+    for q in range(_LEVELS):
+        starts[q + 1] += starts[q]
+    return levt, rows, cols, mval, mvalid, starts
+
+
 def clutter_map(power: np.ndarray, *, window: int = 17, guard: int = 7, wrap: bool = False,
                 valid: np.ndarray | None = None, method: CfarMethod = "fast") -> np.ndarray:
     """Median of the training cells around every cell (OS-CFAR clutter), same units as ``power``.
@@ -213,17 +243,9 @@ def clutter_map(power: np.ndarray, *, window: int = 17, guard: int = 7, wrap: bo
     if method == "exact":
         out = _clutter_exact(x, ok, hw, hg, wrap)
     else:
-        order = np.argsort(x, axis=None).astype(np.int64)
-        lev = np.empty(x.size, np.int32)
-        lev[order] = (np.arange(x.size, dtype=np.int64) * _LEVELS) // x.size  # equal-population bins
-        lev = lev.reshape(x.shape)
-        counts = np.bincount(lev.ravel(), minlength=_LEVELS)
-        starts = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+        order = np.argsort(x, axis=None)
+        levt, rows, cols, mval, mvalid, starts = _levels(order, x.ravel(), ok.ravel(), x.shape[0], x.shape[1])
         out = np.empty(x.shape)
-        rows, cols = np.divmod(order, x.shape[1])
-        levt = np.ascontiguousarray(np.where(ok, lev, -1).T)
-        mval = x.ravel()[order]
-        mvalid = ok.ravel()[order]
         _clutter_fast(x, levt, rows, cols, mval, mvalid, starts, hw, hg, bool(wrap), out)
     out[~ok] = np.nan
     return out

@@ -519,7 +519,10 @@ def hydra_metrics(result: AlgorithmResult, truth_objects: list[dict], *, radius_
     For Hydra variant X the detection set is every Hydra detection of order
     <= X's order (SPEC section 4); ``baseline`` uses its own detections.
     Targets are the truth objects with ``role == target`` (optionally only the
-    ``beyond_fov`` ones).  Rows are dicts with ``variant, metric, value,
+    ``beyond_fov`` ones).  Precision leaves out detections of the objects SPEC
+    marks "not scored" (reflectors, clutter such as walls; see
+    :func:`radarflow.ops.metrics.precision_recall`): finding the reflector
+    Hydra bounces off is not a false alarm.  Rows are dicts with ``variant, metric, value,
     unit, target_id`` (``target_id`` None for the set-level metrics).
 
     Examples
@@ -531,6 +534,8 @@ def hydra_metrics(result: AlgorithmResult, truth_objects: list[dict], *, radius_
     """
     tg = _metrics.targets(truth_objects, beyond_fov=beyond_fov)
     outlines = [_metrics.outline_points(o) for o in tg]
+    scored_ids = {id(o) for o in tg}
+    unscored = [_metrics.outline_points(o) for o in truth_objects if id(o) not in scored_ids]
     rows: list[dict] = []
     sets = {v: [d for d in result.detections if d.variant in VARIANTS and (d.order or 0) <= k]
             for v, k in VARIANTS.items()}
@@ -541,7 +546,7 @@ def hydra_metrics(result: AlgorithmResult, truth_objects: list[dict], *, radius_
             rows.append(dict(variant=variant, metric="localization_error",
                              value=_metrics.localization_error(pts, xy), unit="m", target_id=str(obj.get("id"))))
         rows.append(dict(variant=variant, metric="detections", value=float(len(xy)), unit="1", target_id=None))
-        prec, rec = _metrics.precision_recall(outlines, xy, radius_m=radius_m)
+        prec, rec = _metrics.precision_recall(outlines, xy, radius_m=radius_m, unscored_sets=unscored)
         tag = f"{radius_m:g}".replace(".", "p")
         rows.append(dict(variant=variant, metric=f"precision_{tag}", value=prec, unit="1", target_id=None))
         rows.append(dict(variant=variant, metric=f"recall_{tag}", value=rec, unit="1", target_id=None))

@@ -105,13 +105,31 @@ def chamfer_sq(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def precision_recall(
-    target_sets: list[np.ndarray], detections_xy: np.ndarray, *, radius_m: float = 0.3
+    target_sets: list[np.ndarray], detections_xy: np.ndarray, *, radius_m: float = 0.3,
+    unscored_sets: list[np.ndarray] | None = None,
 ) -> tuple[float, float]:
     """Precision and recall within ``radius_m`` of a target.
 
     A detection is a true positive when it lies within ``radius_m`` of any
     target's outline; a target is recalled when any detection lies within
     ``radius_m`` of it.  Precision is NaN with no detections.
+
+    ``unscored_sets`` are the outlines of the truth objects that SPEC section 2
+    marks "not scored" (``role`` ``reflector`` or ``clutter``): a detection
+    within ``radius_m`` of one of them, and of no target, is a correct
+    detection of a real object that is not under test, so it is neither a true
+    nor a false positive and is left out of precision's denominator (the
+    radarflow reading of "not scored"; without ``unscored_sets`` every
+    non-target detection is a false alarm).
+
+    Examples
+    --------
+    >>> tgt, refl = [np.array([[0.0, 2.0]])], [np.array([[0.0, 4.0]])]
+    >>> dets = np.array([[0.0, 2.1], [0.0, 4.1], [3.0, 3.0]])
+    >>> precision_recall(tgt, dets)
+    (0.3333333333333333, 1.0)
+    >>> precision_recall(tgt, dets, unscored_sets=refl)
+    (0.5, 1.0)
     """
     det = np.asarray(detections_xy, float).reshape(-1, 2)
     if not target_sets:
@@ -122,4 +140,11 @@ def precision_recall(
     d_det, _ = cKDTree(allpts).query(det)
     tree = cKDTree(det)
     recalled = [float(np.min(tree.query(np.asarray(t, float).reshape(-1, 2))[0])) <= radius_m for t in target_sets]
-    return float(np.mean(d_det <= radius_m)), float(np.mean(recalled))
+    hit = d_det <= radius_m
+    counted = np.ones(len(det), bool)
+    if unscored_sets:
+        other = np.concatenate([np.asarray(t, float).reshape(-1, 2) for t in unscored_sets])
+        d_other, _ = cKDTree(other).query(det)
+        counted = hit | (d_other > radius_m)
+    precision = float(np.sum(hit) / np.sum(counted)) if counted.any() else float("nan")
+    return precision, float(np.mean(recalled))

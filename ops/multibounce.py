@@ -54,6 +54,7 @@ from typing import Literal
 
 import numba as nb
 import numpy as np
+import scipy.fft
 
 from radarflow.schemas.conventions import C, fmcw_model
 
@@ -192,25 +193,26 @@ def matched_filter_numpy(y: np.ndarray, tx_weights: np.ndarray, chirp: Chirp, le
 
 @nb.njit(inline="always", fastmath=True)
 def _cis(x):
-    """(cos 2 pi x, sin 2 pi x) for x in cycles: quadrant reduction + Taylor, error < 3e-8, branch-free."""
-    x = x - math.floor(x + 0.5)
-    q = math.floor(4.0 * x + 0.5)
+    """(cos 2 pi x, sin 2 pi x) for x in cycles: quadrant reduction + Taylor, error < 3e-8.
+
+    Branch-free and integer-free (the quadrant ``q`` in {-1, 0, 1, 2} stays a float and is
+    applied by selects), so that it vectorises on AVX2, which has no float64 -> int64 conversion.
+    """
+    x = x - np.floor(x + 0.5)  # np.floor stays float (math.floor returns an int in numba)
+    q = np.floor(4.0 * x + 0.5)
     t = 2.0 * math.pi * (x - 0.25 * q)
     t2 = t * t
     s = t * (1.0 - t2 / 6.0 * (1.0 - t2 / 20.0 * (1.0 - t2 / 42.0 * (1.0 - t2 / 72.0))))
     c = 1.0 - t2 / 2.0 * (1.0 - t2 / 12.0 * (1.0 - t2 / 30.0 * (1.0 - t2 / 56.0)))
-    qi = int(q) & 3
-    odd = (qi & 1) == 1
-    a = -s if odd else c
-    b = c if odd else s
-    neg = (qi & 2) == 2
-    return (-a if neg else a), (-b if neg else b)
+    even = 1.0 - abs(q)  # q = 0: +1, q = 2: -1 (cos, sin) -> sign * (c, s)
+    odd = abs(q) == 1.0  # q = +-1: (cos, sin) = (-q s, q c)
+    return (-q * s if odd else even * c), (q * c if odd else even * s)
 
 
 @nb.njit(inline="always", fastmath=True)
 def _keys(tre, tim, row, m):
     """Keys cubic (a = -0.5) interpolation of table row ``row`` at fractional bin ``m >= 0``."""
-    i = int(m)
+    i = np.int32(m)  # int32: vectorises on AVX2 (no packed float64 -> int64 conversion there)
     f = m - i
     f2 = f * f
     f3 = f2 * f
@@ -227,14 +229,33 @@ def _keys(tre, tim, row, m):
 @nb.njit(inline="always", fastmath=True)
 def _lin(tre, tim, row, m):
     """Linear interpolation (for the small first-order coupling tables, whose error is scaled by ~1e-3)."""
-    i = int(m)
+    i = np.int32(m)
     f = m - i
     k = i + _OFF
     return (tre[row, k] + f * (tre[row, k + 1] - tre[row, k]), tim[row, k] + f * (tim[row, k + 1] - tim[row, k]))
 
 
-# The fast kernels work on blocks of _BLOCK pixels and loop over the pixels innermost, so that the
-# distance, phase and interpolation arithmetic vectorises (the table look-ups are gathers).
+# The fast kernels work on blocks of _BLOCK pixels and loop over the pixels innermost.  Every
+# (pixel, look-up) is split in two passes: pass 1 (distances, bin index, Keys weights, carrier
+# phasors) is branch- and integer-free except for an int32 conversion, so LLVM vectorises it on AVX2;
+# pass 2 is the data-dependent gather + multiply-accumulate, which stays scalar (AVX2 gathers are
+# slower than scalar loads on the machines measured).  Keeping the two apart is what lets pass 1
+# vectorise at all: with the gathers in the same loop LLVM leaves the whole loop scalar.
+
+
+@nb.njit(inline="always", fastmath=True)
+def _weights(m, inv_w, idx, w0, w1, w2, w3, fl, j):
+    """Pass 1 of a Keys look-up at fractional bin ``m``: bin, fraction and the four (scaled) tap weights."""
+    i = np.int32(m)  # int32: AVX2 has no packed float64 -> int64 conversion
+    f = m - i
+    f2 = f * f
+    f3 = f2 * f
+    w0[j] = 0.5 * (-f3 + 2.0 * f2 - f) * inv_w
+    w1[j] = 0.5 * (3.0 * f3 - 5.0 * f2 + 2.0) * inv_w
+    w2[j] = 0.5 * (-3.0 * f3 + 4.0 * f2 + f) * inv_w
+    w3[j] = 0.5 * (f3 - f2) * inv_w
+    fl[j] = f
+    idx[j] = i
 
 
 @nb.njit(parallel=True, fastmath=True, cache=True)
@@ -246,6 +267,8 @@ def _single_fast(tre, tim, kappa, px, py, tx, cwre, cwim, rx, fr, sq, inv_w, out
     for blk in nb.prange(n_blk):
         p0 = blk * _BLOCK
         n = min(n_p, p0 + _BLOCK) - p0
+        xs = px[p0:p0 + n]
+        ys = py[p0:p0 + n]
         dbar = np.empty(_BLOCK)
         mt = np.empty((n_t, _BLOCK))
         atr = np.empty((n_t, _BLOCK))
@@ -257,11 +280,17 @@ def _single_fast(tre, tim, kappa, px, py, tx, cwre, cwim, rx, fr, sq, inv_w, out
         toti = np.zeros(_BLOCK)
         accr = np.empty(_BLOCK)
         acci = np.empty(_BLOCK)
+        idx = np.empty(_BLOCK, np.int32)
+        w0 = np.empty(_BLOCK)
+        w1 = np.empty(_BLOCK)
+        w2 = np.empty(_BLOCK)
+        w3 = np.empty(_BLOCK)
+        fl = np.empty(_BLOCK)
         for j in range(n):
-            dbar[j] = math.sqrt(px[p0 + j] ** 2 + py[p0 + j] ** 2)
+            dbar[j] = math.sqrt(xs[j] ** 2 + ys[j] ** 2)
         for t in range(n_t):
             for j in range(n):
-                d = math.sqrt((px[p0 + j] - tx[t, 0]) ** 2 + (py[p0 + j] - tx[t, 1]) ** 2)
+                d = math.sqrt((xs[j] - tx[t, 0]) ** 2 + (ys[j] - tx[t, 1]) ** 2)
                 u = d - dbar[j]
                 mt[t, j] = kappa * d
                 c, s = _cis(-fr * d + sq * (2.0 * dbar[j] * dbar[j] + 4.0 * dbar[j] * u + u * u))
@@ -269,15 +298,21 @@ def _single_fast(tre, tim, kappa, px, py, tx, cwre, cwim, rx, fr, sq, inv_w, out
                 ati[t, j] = cwre[t] * s + cwim[t] * c
         for r in range(n_r):
             for j in range(n):
-                d = math.sqrt((px[p0 + j] - rx[r, 0]) ** 2 + (py[p0 + j] - rx[r, 1]) ** 2)
+                d = math.sqrt((xs[j] - rx[r, 0]) ** 2 + (ys[j] - rx[r, 1]) ** 2)
                 u = d - dbar[j]
                 mr[j] = kappa * d
                 crr[j], cri[j] = _cis(-fr * d + sq * (2.0 * dbar[j] * dbar[j] + 4.0 * dbar[j] * u + u * u))
                 accr[j] = 0.0
                 acci[j] = 0.0
+            tr = tre[r]
+            ti = tim[r]
             for t in range(n_t):
                 for j in range(n):
-                    vr, vi = _keys(tre, tim, r, mt[t, j] + mr[j])
+                    _weights(mt[t, j] + mr[j], 1.0, idx, w0, w1, w2, w3, fl, j)
+                for j in range(n):
+                    q = idx[j] - 1 + _OFF
+                    vr = w0[j] * tr[q] + w1[j] * tr[q + 1] + w2[j] * tr[q + 2] + w3[j] * tr[q + 3]
+                    vi = w0[j] * ti[q] + w1[j] * ti[q + 1] + w2[j] * ti[q + 2] + w3[j] * ti[q + 3]
                     accr[j] += vr * atr[t, j] - vi * ati[t, j]
                     acci[j] += vr * ati[t, j] + vi * atr[t, j]
             for j in range(n):
@@ -296,6 +331,8 @@ def _double_fast(t0r, t0i, t1r, t1i, kappa, px, py, anc, abar, rx, fr, sq, sc2, 
     for blk in nb.prange(n_blk):
         p0 = blk * _BLOCK
         n = min(n_p, p0 + _BLOCK) - p0
+        xs = px[p0:p0 + n]
+        ys = py[p0:p0 + n]
         cbar = np.empty(_BLOCK)
         crd = np.empty((n_r, _BLOCK))
         eps = np.empty((n_r, _BLOCK))
@@ -306,35 +343,55 @@ def _double_fast(t0r, t0i, t1r, t1i, kappa, px, py, anc, abar, rx, fr, sq, sc2, 
         accr = np.empty(_BLOCK)
         acci = np.empty(_BLOCK)
         sabs = np.zeros(_BLOCK)
+        idx = np.empty(_BLOCK, np.int32)
+        w0 = np.empty(_BLOCK)
+        w1 = np.empty(_BLOCK)
+        w2 = np.empty(_BLOCK)
+        w3 = np.empty(_BLOCK)
+        fl = np.empty(_BLOCK)
+        bbs = np.empty(_BLOCK)
+        wrs = np.empty(_BLOCK)
+        wis = np.empty(_BLOCK)
         for j in range(n):
-            cbar[j] = math.sqrt(px[p0 + j] ** 2 + py[p0 + j] ** 2)
+            cbar[j] = math.sqrt(xs[j] ** 2 + ys[j] ** 2)
         for r in range(n_r):
             for j in range(n):
-                d = math.sqrt((px[p0 + j] - rx[r, 0]) ** 2 + (py[p0 + j] - rx[r, 1]) ** 2)
+                d = math.sqrt((xs[j] - rx[r, 0]) ** 2 + (ys[j] - rx[r, 1]) ** 2)
                 crd[r, j] = d
                 eps[r, j] = d - cbar[j]
                 crr[r, j], cri[r, j] = _cis(-fr * d + sq * d * d)
         for k in range(n_k):
             for j in range(n):
-                b = math.sqrt((px[p0 + j] - anc[k, 0]) ** 2 + (py[p0 + j] - anc[k, 1]) ** 2)
+                b = math.sqrt((xs[j] - anc[k, 0]) ** 2 + (ys[j] - anc[k, 1]) ** 2)
                 bk[j] = b
                 gk[j] = 2.0 * math.pi * sc2 * (abar[k] + b)
                 accr[j] = 0.0
                 acci[j] = 0.0
             for r in range(n_r):
                 row = k * n_r + r
-                for j in range(n):
+                r0 = t0r[row]
+                i0 = t0i[row]
+                r1 = t1r[row]
+                i1 = t1i[row]
+                for j in range(n):  # pass 1: vectorised
                     bb = bk[j] + crd[r, j]
-                    v0r, v0i = _keys(t0r, t0i, row, kappa * bb)
-                    v1r, v1i = _lin(t1r, t1i, row, kappa * bb)
-                    vr = v0r + bb * v1r
-                    vi = v0i + bb * v1i
+                    _weights(kappa * bb, 1.0, idx, w0, w1, w2, w3, fl, j)
+                    bbs[j] = bb
                     xe = gk[j] * eps[r, j]
                     er = 1.0 - 0.5 * xe * xe
-                    wr = crr[r, j] * er - cri[r, j] * xe
-                    wi = crr[r, j] * xe + cri[r, j] * er
-                    accr[j] += vr * wr - vi * wi
-                    acci[j] += vr * wi + vi * wr
+                    wrs[j] = crr[r, j] * er - cri[r, j] * xe
+                    wis[j] = crr[r, j] * xe + cri[r, j] * er
+                for j in range(n):  # pass 2: gathers
+                    q = idx[j] - 1 + _OFF
+                    v0r = w0[j] * r0[q] + w1[j] * r0[q + 1] + w2[j] * r0[q + 2] + w3[j] * r0[q + 3]
+                    v0i = w0[j] * i0[q] + w1[j] * i0[q + 1] + w2[j] * i0[q + 2] + w3[j] * i0[q + 3]
+                    f = fl[j]
+                    v1r = r1[q + 1] + f * (r1[q + 2] - r1[q + 1])
+                    v1i = i1[q + 1] + f * (i1[q + 2] - i1[q + 1])
+                    vr = v0r + bbs[j] * v1r
+                    vi = v0i + bbs[j] * v1i
+                    accr[j] += vr * wrs[j] - vi * wis[j]
+                    acci[j] += vr * wis[j] + vi * wrs[j]
             for j in range(n):
                 b = bk[j]
                 ckr, cki = _cis(-(fr - sc2 * abar[k]) * b + sq * b * b + sc2 * (abar[k] + b) * cbar[j])
@@ -351,34 +408,67 @@ def _double_fast(t0r, t0i, t1r, t1i, kappa, px, py, anc, abar, rx, fr, sq, sc2, 
 
 
 @nb.njit(parallel=True, fastmath=True, cache=True)
-def _triple_fast(t0r, t0i, t1r, t1i, kappa, px, py, pa, pb, ebar, fr, sq, sc2, inv_w, keep, out_c, out_abs):
+def _triple_fast(t0r, t0i, t1r, t1i, kappa, px, py, upos, ia, ib, ebar, fr, sq, sc2, inv_w, keep, out_c, out_abs):
+    """``upos`` (U, 2): the distinct anchors; pair ``k`` is ``(upos[ia[k]], upos[ib[k]])``.
+
+    The anchor-pixel distances are computed once per distinct anchor (12 instead of 72 square
+    roots per pixel for S1 x S2 with |S1| = |S2| = 6).
+    """
     n_p = px.size
-    n_k = pa.shape[0]
+    n_k = ia.size
+    n_u = upos.shape[0]
     n_blk = (n_p + _BLOCK - 1) // _BLOCK
     for blk in nb.prange(n_blk):
         p0 = blk * _BLOCK
         n = min(n_p, p0 + _BLOCK) - p0
+        xs = px[p0:p0 + n]
+        ys = py[p0:p0 + n]
+        dist = np.empty((n_u, _BLOCK))
         sabs = np.zeros(_BLOCK)
-        zr = np.empty(_BLOCK)
-        zi = np.empty(_BLOCK)
-        for k in range(n_k):
-            ax, ay, bx, by = pa[k, 0], pa[k, 1], pb[k, 0], pb[k, 1]
-            fk = fr - sc2 * ebar[k]
+        idx = np.empty(_BLOCK, np.int32)
+        w0 = np.empty(_BLOCK)
+        w1 = np.empty(_BLOCK)
+        w2 = np.empty(_BLOCK)
+        w3 = np.empty(_BLOCK)
+        fl = np.empty(_BLOCK)
+        bb = np.empty(_BLOCK)
+        cr = np.empty(_BLOCK)
+        ci = np.empty(_BLOCK)
+        for u in range(n_u):
+            ux, uy = upos[u, 0], upos[u, 1]
             for j in range(n):
-                x = px[p0 + j]
-                y = py[p0 + j]
-                b = math.sqrt((x - ax) ** 2 + (y - ay) ** 2) + math.sqrt((x - bx) ** 2 + (y - by) ** 2)
-                v0r, v0i = _keys(t0r, t0i, k, kappa * b)
-                v1r, v1i = _lin(t1r, t1i, k, kappa * b)
-                vr = v0r + b * v1r
-                vi = v0i + b * v1i
-                c, s = _cis(-fk * b + sq * b * b)
-                zr[j] = (vr * c - vi * s) * inv_w
-                zi[j] = (vr * s + vi * c) * inv_w
-                sabs[j] += math.sqrt(zr[j] * zr[j] + zi[j] * zi[j])
+                dist[u, j] = math.sqrt((xs[j] - ux) ** 2 + (ys[j] - uy) ** 2)
+        for k in range(n_k):
+            da = dist[ia[k]]
+            db = dist[ib[k]]
+            fk = fr - sc2 * ebar[k]
+            for j in range(n):  # pass 1: vectorised
+                b = da[j] + db[j]
+                _weights(kappa * b, inv_w, idx, w0, w1, w2, w3, fl, j)
+                bb[j] = b * inv_w
+                cr[j], ci[j] = _cis(-fk * b + sq * b * b)
+            r0 = t0r[k]
+            i0 = t0i[k]
+            r1 = t1r[k]
+            i1 = t1i[k]
+            for j in range(n):  # pass 2: gathers
+                q = idx[j] - 1 + _OFF
+                v0r = w0[j] * r0[q] + w1[j] * r0[q + 1] + w2[j] * r0[q + 2] + w3[j] * r0[q + 3]
+                v0i = w0[j] * i0[q] + w1[j] * i0[q + 1] + w2[j] * i0[q + 2] + w3[j] * i0[q + 3]
+                f = fl[j]
+                v1r = r1[q + 1] + f * (r1[q + 2] - r1[q + 1])
+                v1i = i1[q + 1] + f * (i1[q + 2] - i1[q + 1])
+                vr = v0r + bb[j] * v1r
+                vi = v0i + bb[j] * v1i
+                zr = vr * cr[j] - vi * ci[j]
+                zi = vr * ci[j] + vi * cr[j]
+                cr[j] = zr
+                ci[j] = zi
+            for j in range(n):
+                sabs[j] += math.sqrt(cr[j] * cr[j] + ci[j] * ci[j])
             if keep:
                 for j in range(n):
-                    out_c[k, p0 + j] = complex(zr[j], zi[j])
+                    out_c[k, p0 + j] = complex(cr[j], ci[j])
         for j in range(n):
             out_abs[p0 + j] = sabs[j] / n_k
 
@@ -484,23 +574,63 @@ def _constants(chirp: Chirp, upsample: int) -> tuple[int, float, float, float, f
 
 
 def _tables(z: np.ndarray, n_fft: int, max_bin: float) -> tuple[np.ndarray, np.ndarray]:
-    """Band-centred range profiles ``P(k) = e^{+j 2 pi n_c k / N} FFT_N(z)[k mod N]`` for k = -OFF..."""
+    """Band-centred range profiles ``P(k) = e^{+j 2 pi n_c k / N} FFT_N(z)[k mod N]`` for k = -OFF...
+
+    The FFT runs in complex64 (the tables are float32 anyway; its round-off, ~1e-7 of the peak, is
+    far below the interpolation error) on one thread; the band-centring phasor and the float32
+    split are one numba pass.
+    """
     w = z.shape[-1]
-    n_c = (w - 1) / 2
-    spec = np.fft.fft(z, n=n_fft, axis=-1).reshape(-1, n_fft)
+    spec = scipy.fft.fft(np.asarray(z, np.complex64).reshape(-1, w), n=n_fft, axis=-1, workers=1)
     k = np.arange(-_OFF, int(math.ceil(max_bin)) + 4)
-    tab = spec[:, k % n_fft] * np.exp(2j * np.pi * n_c * k / n_fft)[None, :]
-    return np.ascontiguousarray(tab.real, np.float32), np.ascontiguousarray(tab.imag, np.float32)
+    ph = np.exp(2j * np.pi * ((w - 1) / 2) * k / n_fft)
+    tre = np.empty((spec.shape[0], k.size), np.float32)
+    tim = np.empty_like(tre)
+    _centre(spec, k % n_fft, ph.real.copy(), ph.imag.copy(), tre, tim)
+    return tre, tim
+
+
+@nb.njit(cache=True, fastmath=True)
+def _centre(spec, kk, phr, phi, tre, tim):
+    for i in range(spec.shape[0]):
+        for j in range(kk.size):
+            v = spec[i, kk[j]]
+            tre[i, j] = v.real * phr[j] - v.imag * phi[j]
+            tim[i, j] = v.real * phi[j] + v.imag * phr[j]
+
+
+@nb.njit(cache=True, fastmath=True)
+def _psi_fast(lengths, a1, a2, dn, n_w):
+    """``exp(-j 2 pi (a1 L - a2 L^2 + n dn L))`` for every length (flat) and n < n_w (polynomial sincos)."""
+    out = np.empty((lengths.size, n_w), np.complex128)
+    for i in range(lengths.size):
+        length = lengths[i]
+        a = a1 * length - a2 * length * length
+        a -= np.floor(a)
+        d = dn * length
+        for n in range(n_w):
+            c, s = _cis(-(a + n * d))
+            out[i, n] = complex(c, s)
+    return out
 
 
 def _psi(lengths: np.ndarray, chirp: Chirp) -> np.ndarray:
-    """``exp(-j 2 pi (f_n L / c - S L^2 / (2 c^2)))`` for lengths (...,) -> (..., W)."""
-    return np.conj(fmcw_model(lengths, chirp.sample_times(), chirp.start_freq_hz, chirp.slope_hz_per_s))
+    """``exp(-j 2 pi (f_n L / c - S L^2 / (2 c^2)))`` for lengths (...,) -> (..., W).
+
+    Equal to ``conj(fmcw_model(L, ...))`` up to the ~3e-8 error of the polynomial sincos (only the
+    fast kernels' pre-filters use it; numpy's complex ``exp`` of these large phases cost more than
+    the triple-bounce kernel itself).
+    """
+    lengths = np.asarray(lengths, float)
+    s = chirp.slope_hz_per_s
+    out = _psi_fast(np.ascontiguousarray(lengths.reshape(-1)), chirp.first_freq_hz / C, s / (2 * C * C),
+                    s / (C * chirp.sample_rate_hz), chirp.n_sample)
+    return out.reshape(*lengths.shape, chirp.n_sample)
 
 
 def _radius(*arrays: np.ndarray) -> float:
     """Largest distance (m) from the reference point of any of the given (n, 2) point sets."""
-    return max([float(np.max(np.hypot(a[..., 0], a[..., 1]))) for a in arrays if np.size(a)] + [0.0])
+    return max([math.sqrt(float(np.max(a[..., 0] ** 2 + a[..., 1] ** 2))) for a in arrays if np.size(a)] + [0.0])
 
 
 def _exact_run(y, w_act, tx_act, elements, chirp, px, py, ta, ra, tx_mode, rx_mode, n_k) -> np.ndarray:
@@ -686,6 +816,8 @@ def triple_bounce(y: np.ndarray, tx_weights: np.ndarray, elements: Elements, chi
     t1r, t1i = _tables(z1, n_fft, reach)
     out_c = np.empty((n_k, px.size) if not average else (0, 0), np.complex128)
     out_abs = np.empty(px.size)
-    _triple_fast(t0r, t0i, t1r, t1i, kappa, px, py, pa, pb, ebar, fr, sq, sc2, 1.0 / chirp.n_sample,
-                 not average, out_c, out_abs)
+    upos, inv = np.unique(np.concatenate([pa, pb]), axis=0, return_inverse=True)
+    inv = inv.reshape(-1).astype(np.int64)
+    _triple_fast(t0r, t0i, t1r, t1i, kappa, px, py, np.ascontiguousarray(upos), inv[:n_k].copy(), inv[n_k:].copy(),
+                 ebar, fr, sq, sc2, 1.0 / chirp.n_sample, not average, out_c, out_abs)
     return out_abs.reshape(shape) if average else out_c.reshape(n_k, *shape)

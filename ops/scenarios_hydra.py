@@ -339,7 +339,11 @@ def hydra_fig14(seed: int, overrides: dict[str, str]) -> SimulatedExperiment:
     """Hydra Fig. 14 setups (section 5.4), one trial per swept value.
 
     * ``a``: reflector at 0 deg moved from 1.22 to 6.1 m in 0.61 m steps, the
-      human at (2 sqrt 2 m, -45 deg) (paper); beam 0 deg.
+      human at (2 sqrt 2 m, -45 deg) (paper); beam 0 deg.  A last trial
+      ``human-only`` holds the human alone: subtracting it from a trial leaves
+      the paths that involve the reflector, which is how ``reproduce hydra``
+      reads the double-bounce RSS of Fig. 16(a) free of the human's own
+      single-bounce return (which otherwise leaks into the eq. 9 map).
     * ``b``: reflector fixed at (2.5 m, 0 deg) (paper), the human on a grid
       x in {-2.0, -1.4, 1.4, 2.0}, y in [1.0, 3.0] (estimate); beam 0 deg.
     * ``c``: extended reflectors swept by beams -30..30 deg (paper): a 1.2 m
@@ -363,6 +367,7 @@ def hydra_fig14(seed: int, overrides: dict[str, str]) -> SimulatedExperiment:
         if setup == "a":
             for i, x in enumerate(np.round(np.arange(1.22, 6.11, 0.61), 2)):
                 trials.append((f"x{i:02d}", Scene((_fig14_reflector(kind, (0.0, float(x))), human)), False))
+            trials.append(("human-only", Scene((human,)), False))  # isolates the reflector's paths (Fig. 16(a))
         else:
             pts = [p for p in grid((-2.0, 2.0), (1.0, 3.0), step) if abs(p[0]) >= 1.4 - 1e-9]
             env = Scene((_fig14_reflector(kind, (0.0, 2.5)),))

@@ -199,6 +199,41 @@ def muldar_objects(seed: int, overrides: dict[str, str]) -> SimulatedExperiment:
                          [("t000", objects_scene())], seed, opts)
 
 
+GHOST_XY = (-0.2, 1.6)
+"""Where the ``muldar-ghost`` corner puts its monostatic double-bounce ghost: the boards' virtual apex."""
+
+
+def ghost_scene(apex: tuple[float, float] = GHOST_XY, *, opening_deg: float = -70.0, gap_m: float = 0.2,
+                board_m: float = 0.3) -> Scene:
+    """MULDAR section 6.5 / Fig. 12: two metal boards at right angles that do not touch (estimated layout).
+
+    The boards' planes meet at ``apex``; each board runs from ``gap_m`` to ``gap_m + board_m``
+    along its arm, and the corner opens towards ``opening_deg`` (the bisector's heading, -70 deg:
+    towards the table radars).  A 90 deg dihedral returns radar -> board -> board -> radar back to
+    its own transmitter from any direction inside the opening, with the length of a reflector at
+    the apex: a virtual source shared by every monostatic radar (reciprocity), in empty space.
+    A bistatic pair receives it only when both boards are tangent to the pair's ellipse, which this
+    right angle sends back to the transmitter instead.  Each board is nearly edge-on to the
+    monostatic radars (invisible to Mono, paper section 3.1); one is seen by a bistatic pair.
+    """
+    objs = []
+    for k, side in enumerate((-1.0, 1.0)):
+        ang = np.deg2rad(opening_deg + side * 45.0)
+        u = np.array([np.cos(ang), np.sin(ang)])
+        centre = np.asarray(apex, float) + (gap_m + board_m / 2) * u
+        objs.append(board(f"board{k}", (float(centre[0]), float(centre[1])), board_m, float(np.rad2deg(ang)), "metal"))
+    return Scene(tuple(objs))
+
+
+@register_scenario("muldar-ghost", "two metal boards at right angles with a gap: a monostatic multipath ghost at "
+                   "their virtual corner (section 6.5)", TABLE_OPTIONS)
+def muldar_ghost(seed: int, overrides: dict[str, str]) -> SimulatedExperiment:
+    """MULDAR section 6.5 / Fig. 12: the ghost of :func:`ghost_scene` at :data:`GHOST_XY` (double bounce, order 2)."""
+    opts = _common(overrides)
+    return _table_trials("muldar-ghost", "MULDAR multipath ghost of an open metal corner", [("t000", ghost_scene())],
+                         seed, opts)
+
+
 @register_scenario(
     "muldar-corridor",
     "three radars imaging a corridor corner (drywall walls), or a circular pillar",
@@ -259,4 +294,5 @@ def muldar_car(seed: int, overrides: dict[str, str]) -> SimulatedExperiment:
     return _experiment("muldar-car", "MULDAR car: two radars, four viewpoints", all_poses, idxs, entries, truth, caps)
 
 
-__all__ = ["CAR_VIEWS", "MULDAR_CHIRP", "PLANAR_LENGTH_M", "TABLE_POSES", "car_scene", "muldar_capture", "objects_scene"]
+__all__ = ["CAR_VIEWS", "GHOST_XY", "MULDAR_CHIRP", "PLANAR_LENGTH_M", "TABLE_POSES", "car_scene", "ghost_scene",
+           "muldar_capture", "objects_scene"]

@@ -6,7 +6,9 @@ import sys
 import numpy as np
 import pydantic
 import pytest
+import xarray as xr
 
+from radarflow.ops.detections import AlgorithmResult, Detection
 from radarflow.ops.hydra import HydraParams, beam_pattern, hydra_localize, hydra_metrics, mainlobe
 from radarflow.schemas.conventions import global_to_local, local_to_global
 
@@ -129,3 +131,21 @@ def test_metrics_rows(fig9):
     rec = {r["variant"]: r["value"] for r in rows if r["metric"] == "recall_0p3"}
     assert rec["double-bounce"] == 1.0 and rec["baseline"] == 0.0
     assert {r["metric"] for r in rows} == {"localization_error", "detections", "precision_0p3", "recall_0p3"}
+
+
+def test_precision_leaves_out_unscored_objects():
+    """Detections of a reflector or wall (SPEC: 'not scored') are neither hits nor false alarms."""
+    dets = [Detection("single-bounce", 0.0, 2.5, 9.0, "1", 1),  # the trashcan (reflector)
+            Detection("single-bounce", 0.0, 4.0, 8.0, "1", 1),  # on the wall (clutter)
+            Detection("double-bounce", 1.9, 1.6, 5.0, "1", 2),  # the human
+            Detection("double-bounce", -3.0, 3.0, 4.0, "1", 2)]  # nothing there: a false alarm
+    truth = [{"id": "can", "kind": "trashcan", "x": 0.0, "y": 2.5, "role": "reflector"},
+             {"id": "wall", "kind": "wall", "points": [[-1.0, 4.0], [1.0, 4.0]], "role": "clutter"},
+             {"id": "h", "kind": "human", "x": 2.0, "y": 1.6, "beyond_fov": True}]
+    rows = hydra_metrics(AlgorithmResult(dets, xr.Dataset()), truth)
+    prec = {r["variant"]: r["value"] for r in rows if r["metric"] == "precision_0p3"}
+    assert np.isnan(prec["single-bounce"])  # only unscored objects detected: nothing to score
+    assert prec["double-bounce"] == 0.5  # the human and the false alarm count; the trashcan and wall do not
+    strict = {r["variant"]: r["value"] for r in hydra_metrics(AlgorithmResult(dets, xr.Dataset()), truth[2:])
+              if r["metric"] == "precision_0p3"}
+    assert strict["double-bounce"] == 0.25  # without the truth of the reflectors every other detection is false

@@ -123,3 +123,24 @@ def test_points_keep_their_shape_and_inputs_are_checked(scene):
         single_bounce(y[:4], w, EL, CHIRP, pts)
     with pytest.raises(ValueError, match="tx_weights are all zero"):
         single_bounce(y, np.zeros(12), EL, CHIRP, pts)
+
+
+def test_fast_matches_exact_with_hann_window_and_shared_anchors(scene):
+    # Hann-windowed data (hydra's default); pairs share anchors in both roles and repeat, so the triple
+    # kernel's per-distinct-anchor distances must map back to the right pair
+    y, w = scene
+    full = PolarGrid.regular(0.3, 8.0, 0.3, -180, 175, 5).xy()
+    pairs = np.array([[C2, C1], [C1, C2], [C1, C1], [C2, C1]])
+    fast = triple_bounce(y, w, EL, CHIRP, full, pairs)
+    assert _rel(fast, triple_bounce(y, w, EL, CHIRP, full, pairs, method="exact")) < 1e-3
+    np.testing.assert_array_equal(fast[0], fast[3])
+    half = full[:, ::2]
+    assert _rel(single_bounce(y, w, EL, CHIRP, half), single_bounce(y, w, EL, CHIRP, half, method="exact")) < 1e-3
+
+
+def test_prefilter_phasors_match_the_fmcw_model():
+    from radarflow.ops.multibounce import _psi
+
+    lengths = np.random.default_rng(0).uniform(0.0, 20.0, (3, 5))
+    ref = np.conj(fmcw_model(lengths, CHIRP.sample_times(), CHIRP.start_freq_hz, CHIRP.slope_hz_per_s))
+    np.testing.assert_allclose(_psi(lengths, CHIRP), ref, rtol=0, atol=1e-7)
