@@ -300,26 +300,46 @@ def _far_from(xy: np.ndarray, points: list[np.ndarray], radius_m: float) -> np.n
     return ok
 
 
-@nb.njit(parallel=True, cache=True)
-def _iso_delay_kernel(px, py, pa, pb, known, delta, out):
-    for i in nb.prange(px.size):
-        ok = True
-        for k in range(pa.shape[0]):
-            b = math.hypot(px[i] - pa[k, 0], py[i] - pa[k, 1]) + math.hypot(px[i] - pb[k, 0], py[i] - pb[k, 1])
+@nb.njit(parallel=True, fastmath=True, cache=True)
+def _iso_delay_kernel(px, py, anc, ia, ib, known, delta, out):
+    """``out[i]`` = no pair ``k`` has ``| |anc[ia[k]] - x_i| + |x_i - anc[ib[k]]| - known[k, q] | < delta``.
+
+    Blocks of 64 cells with the cell loop innermost (it vectorises); distances
+    to the distinct anchors are computed once per cell (a few square roots
+    instead of two per pair).  The comparisons are exact.
+    """
+    n_a = anc.shape[0]
+    n_p = px.size
+    blk = 64
+    for b0 in nb.prange((n_p + blk - 1) // blk):
+        p0 = b0 * blk
+        n = min(n_p, p0 + blk) - p0
+        d = np.empty((n_a, blk))
+        bad = np.zeros(blk, np.bool_)
+        for a in range(n_a):
+            for j in range(n):
+                d[a, j] = math.sqrt((px[p0 + j] - anc[a, 0]) ** 2 + (py[p0 + j] - anc[a, 1]) ** 2)
+        for k in range(ia.size):
+            da = d[ia[k]]
+            db = d[ib[k]]
             for q in range(known.shape[1]):
-                if abs(b - known[k, q]) < delta:
-                    ok = False
-            if not ok:
-                break
-        out[i] = ok
+                kq = known[k, q]
+                for j in range(n):
+                    bad[j] |= abs(da[j] + db[j] - kq) < delta
+        for j in range(n):
+            out[p0 + j] = not bad[j]
 
 
 def _iso_delay_ok(xy: np.ndarray, pa: np.ndarray, pb: np.ndarray, known: np.ndarray, delta: float) -> np.ndarray:
     """Cells ``x`` with ``| |a_k - x| + |x - b_k| - known[k, q] | >= delta`` for every anchor pair k and known q."""
     flat = xy.reshape(-1, 2)
     out = np.empty(len(flat), bool)
-    _iso_delay_kernel(np.ascontiguousarray(flat[:, 0]), np.ascontiguousarray(flat[:, 1]), np.asarray(pa, float),
-                      np.asarray(pb, float), np.asarray(known, float).reshape(len(pa), -1), float(delta), out)
+    pa, pb = np.asarray(pa, float).reshape(-1, 2), np.asarray(pb, float).reshape(-1, 2)
+    anc, inv = np.unique(np.concatenate([pa, pb]), axis=0, return_inverse=True)
+    inv = np.asarray(inv, np.int64).ravel()
+    _iso_delay_kernel(np.ascontiguousarray(flat[:, 0]), np.ascontiguousarray(flat[:, 1]), np.ascontiguousarray(anc),
+                      np.ascontiguousarray(inv[: len(pa)]), np.ascontiguousarray(inv[len(pa):]),
+                      np.asarray(known, float).reshape(len(pa), -1), float(delta), out)
     return out.reshape(xy.shape[:-1])
 
 
