@@ -49,7 +49,10 @@ def _plan(alg: str, quick: bool) -> dict:
                     for seed in seeds:
                         people = str(3 + seed % 3)
                         sets = {"positions": pos, "rotation": rot, "people": people, "duration_s": "20" if quick else "30"}
-                        exps.append({"scenario": f"ttw-{env}", "seeds": [seed], "set": sets})
+                        # through the wall: the known wall (front face 1.2 m, 25 cm, assumed eps_r 3.0;
+                        # ops/mpl.py wall compensation, not in the paper) -- the scene's own values
+                        known = {"wall_distance_m": 1.2, "wall_thickness_m": 0.25} if env == "wall" else {}
+                        exps.append({"scenario": f"ttw-{env}", "seeds": [seed], "set": sets, "params": known})
         return {"algorithm": "mpl", "experiments": exps}
     if alg == "muldar":
         angles = "-40,-20,0,20,40" if quick else "-45:45:5"

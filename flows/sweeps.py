@@ -9,6 +9,8 @@ A sweep spec (YAML, validated by :class:`SweepSpec`)::
       - scenario: hydra-fig12-setup1     # simulated into the store on demand,
         seeds: [0, 1, 2]                 #   cached by (scenario, seed, set)
         set: {rows: "2"}
+        params: {cap: 4}                 # optional: parameters for this entry only
+                                         #   (override the sweep's params and grid)
     params: {method: fast}               # fixed parameters
     grid:
       product: {cap: [4, 6]}             # every combination
@@ -54,6 +56,7 @@ class ExperimentRef(_Strict):
     seeds: list[int] = Field(default_factory=lambda: [0])
     set: dict[str, str] = Field(default_factory=dict)
     trials: list[str] | None = None
+    params: dict[str, Any] = Field(default_factory=dict)
 
     @model_validator(mode="after")
     def _one_source(self):
@@ -114,7 +117,8 @@ def load_spec(path: str | Path) -> SweepSpec:
             msgs.append(f"{loc}: {err['msg']}")
         raise ValueError(f"{p}: " + "; ".join(msgs)) from None
     for ps in spec.param_sets():
-        resolve_params(spec.algorithm, ps)
+        for ref in spec.experiments:
+            resolve_params(spec.algorithm, {**ps, **ref.params})
     return spec
 
 
@@ -152,7 +156,7 @@ def plan(store: Store, spec: SweepSpec) -> list[dict]:
             for unit in plan_units(store, spec.algorithm, name, ref.trials):
                 for ps in spec.param_sets():
                     for rep in range(spec.repeats):
-                        params = {**ps, **({"repeat": rep} if spec.repeats > 1 else {})}
+                        params = {**ps, **ref.params, **({"repeat": rep} if spec.repeats > 1 else {})}
                         jobs.append({"unit": asdict(unit), "params": params})
     return jobs
 

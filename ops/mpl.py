@@ -22,6 +22,15 @@ Interpretations (the paper does not say)
   one person covers 2-3 adjacent bins (pulse ``sigma_r`` = 4.8 cm ~ one 5.1 cm bin,
   plus body sway); ``w = 2`` keeps one peak per person while two people 15 cm or
   more apart in range still give two peaks.
+* How ``w``, ``n_p`` and ``peak_rel_max`` were checked (not tuned to the
+  reproduction's ratios): on seeds 100-119 of the eight TTW settings
+  (disjoint from the seeds 0-19 that ``benchmarks/repro_mpl.py`` reports), with
+  the objective "mean over the four configurations of the 90th-percentile
+  Chamfer distance", over ``w`` in {1, 2, 3}, ``peak_rel_max`` in {0.1, 0.15, 0.2}
+  and ``n_p`` (5 positions) in {4, 5}: ``w = 1`` and ``w = 2`` tie (0.187 vs 0.195 m,
+  4 %, well inside the seed-to-seed spread of a p90 over 40 trials), ``w = 3``
+  is 13 % worse; ``peak_rel_max`` 0.1 and 0.2 are 15-20 % worse than 0.15; ``n_p``
+  = 5 of 5 is 10 % worse than 4 of 5.  The physically motivated defaults were kept.
 * Eq. 4 as written keeps every local maximum, including those of the noise floor;
   with a union over 12 orientations that fills the map with rings.  A peak is
   therefore kept only when ``sigma(d) >= peak_min_ratio * median_d sigma(d)``
@@ -52,12 +61,40 @@ Interpretations (the paper does not say)
   (the map is mirror-symmetric about it), so the grid must not extend behind it;
   the 99th-percentile threshold also depends on the grid area, so a room-sized
   grid is what the paper's percentile refers to.
-* Ranges are bin centres ``range_offset_m + d * bin_length_m`` of each cell; no
-  wall compensation (the through-wall delay is the paper's main TTW error).
+* Ranges are bin centres ``range_offset_m + d * bin_length_m`` of each cell.
+* Known-wall compensation (extension, off by default: the paper does not
+  describe one): a wall between radar and people delays every echo by its
+  electrical excess ``~(sqrt(eps_r) - 1) d`` (18 cm for 25 cm at eps_r 3), so the
+  rings of eq. 6 come out too large and every estimate moves away from the
+  aperture by about that much: on the simulated 20-seed reproduction this bias
+  alone put a floor of ~0.2 m under every through-wall Chamfer distance and
+  made the wall p90 1.7x the line-of-sight one.  With ``wall_distance_m`` set
+  (front face ``u . x = wall_distance_m``, ``u`` along ``wall_normal_deg`` or the
+  mean pose yaw; ``wall_thickness_m``, assumed ``wall_eps_r``), eq. 6 uses the
+  one-way electrical range of the refracted ray to pixels behind the wall
+  (:func:`wall_range`, first order, < 0.5 cm from the exact Snell ray) instead
+  of ``|x - p|``: the standard through-the-wall-imaging correction, which needs
+  the wall's position, thickness and permittivity (measured or assumed; a wrong
+  eps_r leaves a residual bias of ``(sqrt(eps_true) - sqrt(eps_assumed)) d``).
 * Peaks nearer than ``min_range_m`` (0.4 m; TX-RX leakage region) are dropped.
 * An optional empty-scene ``background`` (same radar/pose/orientation) removes
   a clutter-motion floor: ``sigma <- sqrt(max(sigma^2 - sigma_bg^2, 0))``.
   (Its slow-time mean could not change eq. 3, which removes every bin's mean.)
+* Eq. 5 is the literal set union of the orientations' peak ranges (bins).  Peaks
+  of one echo in adjacent bins from different orientations stay two rings 5 cm
+  apart (a broadened ring); merging such near-duplicates (within 1 or 2 bins)
+  changed no 90th-percentile Chamfer distance of the 20-seed reproduction by
+  more than 2 %, so the union is left as the paper writes it.  What rotation adds
+  in the simulated scenes: at orientation 0 two people within ``w`` bins of range
+  from a position give one peak, and weak off-axis people fall under the
+  ``peak_rel_max`` gate; the other orientations reweight the echoes by the beam
+  and recover them (true ranges without a ring within 6 cm: 24 of 237 at 3
+  positions without rotation, 2 of 237 with it, seeds 0-19).  A merged ring still
+  passes within a few cm of both people, so these recoveries change the product
+  map little; the Chamfer distance is dominated by ghost estimates where rings
+  of different people from every position happen to cross (~1 false estimate per
+  trial in every configuration), which rotation cannot remove because it adds no
+  new radar positions.
 * Person estimates: eq. 7 defines the estimate as the *set of pixels* above
   ``tau_I``; a detection table needs points.  Default ``extraction="peaks"``:
   every local maximum of ``S`` above ``tau_I`` (at least ``min_separation_m`` =
@@ -127,6 +164,13 @@ class MplParams(pydantic.BaseModel, extra="forbid"):
     min_region_px: int = pydantic.Field(1, ge=1, description="smallest connected region kept, pixels")
     extraction: Extraction = pydantic.Field("peaks", description="'regions' or 'peaks' (see extract_people)")
     min_separation_m: float = pydantic.Field(0.3, gt=0, description="'peaks': least distance between two estimates, m")
+    wall_distance_m: float | None = pydantic.Field(
+        None, description="known wall (extension): its front face is the plane u . x = this (global frame, m), u the "
+                          "unit vector of wall_normal_deg; None: no wall compensation (the paper)")
+    wall_thickness_m: float = pydantic.Field(0.25, gt=0, description="known wall thickness, m (the paper's 25 cm brick)")
+    wall_eps_r: float = pydantic.Field(3.0, ge=1, description="assumed relative permittivity of the known wall")
+    wall_normal_deg: float | None = pydantic.Field(
+        None, description="direction of the wall normal u (deg CCW from +x, pointing away from the radar); None: mean pose yaw")
 
 
 def default_min_subset(n_positions: int) -> int:
@@ -207,8 +251,61 @@ def range_union(peak_ranges: list[np.ndarray]) -> np.ndarray:
 # ----------------------------------------------------------------------------- ring maps
 
 
+NO_WALL = (0.0, 1.0, 0.0, 0.0, 1.0)
+"""``wall`` argument of the kernels without a wall: (u_x, u_y, front-face offset, thickness 0, index)."""
+
+
+@numba.njit(cache=True)
+def _wall_range(dx, dy, px, py, wall):
+    """Range ``|x - p|`` of a pixel offset ``(dx, dy)`` from a radar at ``(px, py)``, or, behind a
+    known wall, its one-way electrical range (see :func:`wall_range`)."""
+    rho = np.sqrt(dx * dx + dy * dy)
+    ux, uy, off, d, n = wall
+    if d <= 0.0 or rho == 0.0:
+        return rho
+    h1 = off - (px * ux + py * uy)
+    along = dx * ux + dy * uy
+    if h1 <= 0.0 or along <= h1 + d:
+        return rho
+    c = along / rho
+    return rho + d * (np.sqrt(n * n - (1.0 - c * c)) - c)
+
+
+def wall_range(dx: np.ndarray, dy: np.ndarray, radar_xy: np.ndarray, wall: tuple) -> np.ndarray:
+    """One-way electrical range from a radar at ``radar_xy`` to pixels offset ``(dx, dy)`` from it (numpy).
+
+    ``wall = (u_x, u_y, offset, thickness, n)``: a slab whose front face is the
+    plane ``u . x = offset`` (``u`` the unit normal pointing away from the radar,
+    global frame), of ``thickness`` (m) and refractive index ``n = sqrt(eps_r)``.
+    Pixels beyond the back face get ``rho + d (sqrt(n^2 - sin^2 theta) - cos theta)``
+    (``theta`` the angle of the straight line to the normal): the electrical length
+    of the refracted ray, to first order in the slab's lateral ray displacement
+    (within 0.5 cm of the exact Snell ray for a 25 cm slab, eps_r 3-4.5, at the
+    TTW scene's ranges and angles; the test compares it with
+    :func:`radarflow.ops.uwb_sim.slab_path`).  Other pixels: ``rho``.
+
+    Examples
+    --------
+    >>> w = (0.0, 1.0, 1.0, 0.25, 3.0 ** 0.5)
+    >>> round(float(wall_range(np.array(0.0), np.array(3.0), np.zeros(2), w)), 4)   # 3 + (sqrt(3) - 1) 0.25
+    3.183
+    """
+    dx = np.asarray(dx, float)
+    dy = np.asarray(dy, float)
+    rho = np.sqrt(dx**2 + dy**2)
+    ux, uy, off, d, n = (float(v) for v in wall)
+    if d <= 0:
+        return rho
+    h1 = off - (float(radar_xy[0]) * ux + float(radar_xy[1]) * uy)
+    along = dx * ux + dy * uy
+    with np.errstate(invalid="ignore", divide="ignore"):
+        c = np.where(rho > 0, along / np.where(rho > 0, rho, 1.0), 1.0)
+        extra = d * (np.sqrt(n * n - (1.0 - c * c)) - c)
+    return np.where((h1 > 0) & (along > h1 + d), rho + extra, rho)
+
+
 @numba.njit(parallel=True, cache=True)
-def _ring_kernel(x, y, cx, cy, radii, ptr, yaw, weighted, half_bw, floor, sigma, n_sigma, n_p, out, per):
+def _ring_kernel(x, y, cx, cy, radii, ptr, yaw, weighted, half_bw, floor, sigma, n_sigma, n_p, wall, out, per):
     ny, nx = out.shape
     n_pos = cx.shape[0]
     inv2 = 0.5 / (sigma * sigma)
@@ -227,7 +324,7 @@ def _ring_kernel(x, y, cx, cy, radii, ptr, yaw, weighted, half_bw, floor, sigma,
                     continue
                 dx = x[ix] - cx[p]
                 dy = y[iy] - cy[p]
-                rho = np.sqrt(dx * dx + dy * dy)
+                rho = _wall_range(dx, dy, cx[p], cy[p], wall)
                 a, b = ptr[p], ptr[p + 1]
                 j = a + np.searchsorted(radii[a:b], rho - cut)
                 acc = 0.0
@@ -265,7 +362,7 @@ def _ring_kernel(x, y, cx, cy, radii, ptr, yaw, weighted, half_bw, floor, sigma,
 
 
 @numba.njit(parallel=True, cache=True)
-def _lookup_kernel(x, y, cx, cy, r0, dr, tables, n_p, symmetric, out):
+def _lookup_kernel(x, y, cx, cy, r0, dr, tables, n_p, symmetric, wall, out):
     """Per pixel: ``v_g = table_g(|x - c_g|)`` (linear interpolation), then
     ``sum_{k >= n_p} e_k(v)`` (``symmetric``) or ``sum_g v_g``."""
     ny, nx = out.shape
@@ -282,7 +379,7 @@ def _lookup_kernel(x, y, cx, cy, r0, dr, tables, n_p, symmetric, out):
                     break  # too many zero factors: every product of >= n_p maps vanishes
                 dx = x[ix] - cx[g]
                 dy = y[iy] - cy[g]
-                u = (np.sqrt(dx * dx + dy * dy) - r0[g]) / dr[g]
+                u = (_wall_range(dx, dy, cx[g], cy[g], wall) - r0[g]) / dr[g]
                 v = 0.0
                 if u >= 0.0 and u < n_t - 1:
                     k = int(u)
@@ -367,6 +464,7 @@ def ring_maps(
     beamwidth_deg: float = 65.0,
     back_lobe_db: float = -20.0,
     per_position: bool = False,
+    wall: tuple | None = None,
 ) -> tuple[np.ndarray, np.ndarray | None]:
     """Eq. 6 ring maps ``I_p`` and their eq. 7 subset combination ``S`` on the grid ``(y, x)``.
 
@@ -395,6 +493,9 @@ def ring_maps(
         the ring (the beam-weighted variant); None: isotropic rings (the paper).
     per_position : bool
         Also return the ``I_p`` maps ``(n_positions, ny, nx)``.
+    wall : tuple, optional
+        A known wall ``(u_x, u_y, offset, thickness, n)`` (:func:`wall_range`): behind
+        it ``|x - p|`` in eq. 6 is replaced by the one-way electrical range.
 
     Returns
     -------
@@ -420,33 +521,36 @@ def ring_maps(
     floor = 10 ** (back_lobe_db / 10)
     x = np.asarray(x, float)
     y = np.asarray(y, float)
+    wall_t = NO_WALL if wall is None else tuple(float(v) for v in wall)
     if method == "fast" and ring_yaw_rad is None and not per_position:
         tables, step = radial_tables(rings, sigma=sigma, n_sigma=n_sigma)
         out = np.empty((len(y), len(x)))
         zero = np.zeros(len(c))
-        _lookup_kernel(x, y, c[:, 0].copy(), c[:, 1].copy(), zero, zero + step, tables, int(min_subset), True, out)
+        _lookup_kernel(x, y, c[:, 0].copy(), c[:, 1].copy(), zero, zero + step, tables, int(min_subset), True, wall_t, out)
         return out, None
     if method == "fast":
         radii, ptr, yaw = _pack_rings(rings, ring_yaw_rad)
         out = np.empty((len(y), len(x)))
         per = np.empty((len(c), len(y), len(x)) if per_position else (0, 1, 1))
         _ring_kernel(x, y, c[:, 0].copy(), c[:, 1].copy(), radii, ptr, yaw, ring_yaw_rad is not None,
-                     half_bw, floor, float(sigma), float(n_sigma), int(min_subset), out, per)
+                     half_bw, floor, float(sigma), float(n_sigma), int(min_subset), wall_t, out, per)
         return out, (per if per_position else None)
     maps = np.stack([
         ring_map_exact(x, y, c[p], rings[p], sigma=sigma,
-                       yaw_rad=None if ring_yaw_rad is None else ring_yaw_rad[p], half_bw=half_bw, floor=floor)
+                       yaw_rad=None if ring_yaw_rad is None else ring_yaw_rad[p], half_bw=half_bw, floor=floor,
+                       wall=wall)
         for p in range(len(c))
     ])
     return combine_subsets(maps, min_subset=min_subset), (maps if per_position else None)
 
 
 def ring_map_exact(x: np.ndarray, y: np.ndarray, centre: np.ndarray, radii: np.ndarray, *, sigma: float,
-                   yaw_rad: np.ndarray | None = None, half_bw: float = np.deg2rad(32.5), floor: float = 0.01) -> np.ndarray:
+                   yaw_rad: np.ndarray | None = None, half_bw: float = np.deg2rad(32.5), floor: float = 0.01,
+                   wall: tuple | None = None) -> np.ndarray:
     """Eq. 6 for one position evaluated directly over the whole grid for every ring (numpy reference)."""
-    dx = np.asarray(x)[None, :] - centre[0]
-    dy = np.asarray(y)[:, None] - centre[1]
-    rho = np.sqrt(dx**2 + dy**2)
+    dx = np.asarray(x, float)[None, :] - centre[0] + 0.0 * np.asarray(y, float)[:, None]
+    dy = np.asarray(y, float)[:, None] - centre[1] + 0.0 * dx
+    rho = np.sqrt(dx**2 + dy**2) if wall is None else wall_range(dx, dy, centre, wall)
     az = np.arctan2(dy, dx) if yaw_rad is not None else None
     out = np.zeros_like(rho)
     for j, r in enumerate(np.asarray(radii, float).ravel()):
@@ -478,7 +582,7 @@ def combine_subsets(maps: np.ndarray, *, min_subset: int) -> np.ndarray:
 
 
 def sigma_superposition_map(x: np.ndarray, y: np.ndarray, centres: np.ndarray, ranges: list[np.ndarray],
-                            sigmas: list[np.ndarray], *, method: Method = "fast") -> np.ndarray:
+                            sigmas: list[np.ndarray], *, method: Method = "fast", wall: tuple | None = None) -> np.ndarray:
     """The paper's baseline (Fig. 1e): ``sum_{p, s} sigma_{p,s}(|x - p|)`` over the grid ``(y, x)``.
 
     Parameters
@@ -493,6 +597,8 @@ def sigma_superposition_map(x: np.ndarray, y: np.ndarray, centres: np.ndarray, r
     method : {"fast", "exact"}
         ``fast``: profiles on the same radar position and range grid are summed
         first, then one numba pass; ``exact``: ``numpy.interp`` per profile.
+    wall : tuple, optional
+        A known wall (:func:`wall_range`): profiles are read at the electrical range.
 
     Examples
     --------
@@ -508,7 +614,9 @@ def sigma_superposition_map(x: np.ndarray, y: np.ndarray, centres: np.ndarray, r
     out = np.zeros((len(y), len(x)))
     if method == "exact":
         for c, r, s in zip(np.asarray(centres, float), ranges, sigmas):
-            rho = np.sqrt((x[None, :] - c[0]) ** 2 + (y[:, None] - c[1]) ** 2)
+            dx = x[None, :] - c[0] + 0.0 * y[:, None]
+            dy = y[:, None] - c[1] + 0.0 * x[None, :]
+            rho = np.sqrt(dx**2 + dy**2) if wall is None else wall_range(dx, dy, c, wall)
             out += np.interp(rho, r, np.nan_to_num(s), left=0.0, right=0.0)
         return out
     groups: dict[tuple, np.ndarray] = {}
@@ -524,7 +632,8 @@ def sigma_superposition_map(x: np.ndarray, y: np.ndarray, centres: np.ndarray, r
     prof = np.zeros((len(keys), n_b))
     for i, kk in enumerate(keys):
         prof[i, : kk[4]] = groups[kk]
-    _lookup_kernel(x, y, k[:, 0].copy(), k[:, 1].copy(), k[:, 2].copy(), k[:, 3].copy(), prof, 1, False, out)
+    _lookup_kernel(x, y, k[:, 0].copy(), k[:, 1].copy(), k[:, 2].copy(), k[:, 3].copy(), prof, 1, False,
+                   NO_WALL if wall is None else tuple(float(v) for v in wall), out)
     return out
 
 
@@ -727,11 +836,12 @@ def mpl_localize(trial: xr.Dataset, params: MplParams, *, background: xr.Dataset
     if n_p > len(centres):
         raise ValueError(f"min_subset (n_p) = {n_p!r} but the trial has {len(centres)} captured radar positions; "
                          f"valid: 1..{len(centres)} or None (auto)")
-    common = dict(sigma=params.sigma_i_m, min_subset=n_p, method=params.method, n_sigma=params.n_sigma)
+    wall = known_wall(params, geo["mean_yaw_deg"])
+    common = dict(sigma=params.sigma_i_m, min_subset=n_p, method=params.method, n_sigma=params.n_sigma, wall=wall)
     maps = {
         "mpl": ring_maps(x, y, centres, geo["rings"], **common)[0],
         "sigma-superposition": sigma_superposition_map(x, y, geo["profile_centres"], geo["profile_ranges"],
-                                                       geo["profiles"], method=params.method),
+                                                       geo["profiles"], method=params.method, wall=wall),
     }
     if params.beam_weighted:
         maps["mpl-beam"] = ring_maps(x, y, centres, geo["all_rings"], ring_yaw_rad=geo["all_yaws"],
@@ -739,6 +849,22 @@ def mpl_localize(trial: xr.Dataset, params: MplParams, *, background: xr.Dataset
                                      **common)[0]
     dets, ds = _package(maps, x, y, centres, params)
     return AlgorithmResult(detections=dets, maps=ds, extra={"ranges_m": geo["ranges_m"], "sigma": sig})
+
+
+def known_wall(params: MplParams, mean_yaw_deg: float) -> tuple | None:
+    """The ``wall`` tuple of :func:`ring_maps` from ``params.wall_*`` (None without ``wall_distance_m``).
+
+    Examples
+    --------
+    >>> w = known_wall(MplParams(wall_distance_m=1.2), 90.0)
+    >>> [round(v, 4) for v in w]
+    [0.0, 1.0, 1.2, 0.25, 1.7321]
+    """
+    if params.wall_distance_m is None:
+        return None
+    a = np.deg2rad(mean_yaw_deg if params.wall_normal_deg is None else params.wall_normal_deg)
+    return (float(np.cos(a)), float(np.sin(a)), float(params.wall_distance_m), float(params.wall_thickness_m),
+            float(np.sqrt(params.wall_eps_r)))
 
 
 LONG_NAMES = {

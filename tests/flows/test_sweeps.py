@@ -11,7 +11,8 @@ import yaml
 
 from radarflow.catalog import results as rs
 from radarflow.catalog.storage import Location
-from radarflow.flows.sweeps import Grid, load_spec, run_sweep
+from radarflow.catalog.store import Store
+from radarflow.flows.sweeps import Grid, load_spec, plan, run_sweep
 
 RADARFLOW = str(Path(sys.executable).parent / "radarflow")
 
@@ -45,6 +46,20 @@ def test_spec_errors_name_fields(tmp_path):
     msg = str(e.value)
     assert "sweep_id" in msg and "algorithm" in msg and "experiments" in msg
     p.write_text(yaml.safe_dump({"sweep_id": "ok", "algorithm": "mpl", "experiments": [{"name": "x"}], "grid": {"product": {"nope": [1]}}}))
+    with pytest.raises(ValueError, match="--param nope"):
+        load_spec(p)
+
+
+def test_experiment_params_override_for_that_entry_only(uwb_store, tmp_path):
+    p = tmp_path / "per.yaml"
+    p.write_text(yaml.safe_dump({"sweep_id": "per", "algorithm": "mpl", "params": {"sigma_i_m": 0.05},
+                                 "experiments": [{"name": "flow-uwb", "params": {"sigma_i_m": 0.07, "wall_distance_m": 1.2}},
+                                                 {"name": "flow-uwb", "trials": ["t000"]}]}))
+    jobs = plan(Store(uwb_store), load_spec(p))
+    per = {(j["params"]["sigma_i_m"], j["params"].get("wall_distance_m")) for j in jobs}
+    assert per == {(0.07, 1.2), (0.05, None)}
+    p.write_text(yaml.safe_dump({"sweep_id": "per", "algorithm": "mpl",
+                                 "experiments": [{"name": "flow-uwb", "params": {"nope": 1}}]}))
     with pytest.raises(ValueError, match="--param nope"):
         load_spec(p)
 

@@ -22,8 +22,10 @@ from radarflow.ops.mpl import (
     ring_map_exact,
     ring_maps,
     sigma_superposition_map,
+    wall_range,
 )
 from radarflow.ops.scenarios_ttw import build_ttw, simulated_dataset, truth_xy
+from radarflow.ops.uwb_sim import Wall, slab_path
 
 
 @pytest.fixture(scope="module")
@@ -205,6 +207,52 @@ def test_mpl_through_wall_pushes_estimates_away(wall5, los5):
     shift = np.min(np.abs(np.subtract.outer(rng, los_rng)), axis=1)
     assert len(rng) == len(los_rng) and 0.1 < np.max(np.array(rng) - np.array(los_rng)) < 0.3
     assert shift.max() < 0.3
+
+
+@pytest.mark.parametrize("eps_r", [3.0, 4.5])
+def test_wall_range_matches_the_snell_ray(eps_r):
+    """The first-order electrical range behind a known slab is within 0.6 cm of the simulator's exact Snell ray."""
+    pts = np.array([[x, y] for x in np.linspace(-3, 3, 13) for y in np.linspace(1.6, 6, 12)])
+    for radar in (np.zeros(2), np.array([-2.0, 0.0])):
+        exact = slab_path(radar, pts, Wall(offset_m=1.2, thickness_m=0.25, eps_r=eps_r))["electrical_m"]
+        approx = wall_range(pts[:, 0] - radar[0], pts[:, 1] - radar[1], radar, (0.0, 1.0, 1.2, 0.25, np.sqrt(eps_r)))
+        assert np.abs(approx - exact).max() < 0.006
+    # in front of the wall (and inside it) nothing changes
+    near = np.array([[0.3, 1.0], [0.0, 1.3]])
+    np.testing.assert_allclose(wall_range(near[:, 0], near[:, 1], np.zeros(2), (0.0, 1.0, 1.2, 0.25, 1.7)),
+                               np.linalg.norm(near, axis=1))
+
+
+@pytest.mark.parametrize("beam", [False, True])
+def test_fast_rings_with_a_wall_match_exact(beam):
+    rng = np.random.default_rng(7)
+    x = np.arange(-2.0, 2.0, 0.013)
+    y = np.arange(0.0, 4.0, 0.017)
+    centres = np.array([[-1.0, 0.0], [0.0, 0.1], [1.0, 0.0]])
+    rings = [rng.uniform(1.0, 4.0, 6) for _ in centres]
+    yaws = [rng.uniform(0, 2 * np.pi, 6) for _ in centres] if beam else None
+    wall = (0.0, 1.0, 1.2, 0.25, np.sqrt(3.0))
+    fast, _ = ring_maps(x, y, centres, rings, sigma=0.05, min_subset=2, ring_yaw_rad=yaws, wall=wall)
+    exact, _ = ring_maps(x, y, centres, rings, sigma=0.05, min_subset=2, ring_yaw_rad=yaws, wall=wall, method="exact")
+    plain, _ = ring_maps(x, y, centres, rings, sigma=0.05, min_subset=2, ring_yaw_rad=yaws)
+    assert np.abs(fast - exact).max() < 1e-3 * exact.max()
+    assert np.abs(fast - plain).max() > 0.1 * plain.max()  # the wall moves the rings
+    sig = [rng.uniform(0, 1, 20) for _ in centres]
+    r = [np.linspace(0.5, 4.0, 20)] * 3
+    a = sigma_superposition_map(x, y, centres, r, sig, wall=wall)
+    b = sigma_superposition_map(x, y, centres, r, sig, wall=wall, method="exact")
+    np.testing.assert_allclose(a, b, atol=1e-9 * b.max())
+
+
+def test_known_wall_removes_the_through_wall_delay(wall5):
+    """With the wall's position, thickness and permittivity known, estimates are no longer pushed away."""
+    exp, ds = wall5
+    truth = truth_xy(exp, "t000")
+    plain = _xy(mpl_localize(ds.sel(trial="t000"), MplParams()))
+    comp = _xy(mpl_localize(ds.sel(trial="t000"), MplParams(wall_distance_m=1.2)))
+    nearest = comp[np.argmin(np.linalg.norm(comp[:, None] - truth[None], axis=-1), axis=0)]
+    assert abs(float(np.mean(nearest[:, 1] - truth[:, 1]))) < 0.05
+    assert chamfer(truth, comp) < 0.5 * chamfer(truth, plain)
 
 
 def test_fast_and_exact_give_the_same_people(los5):
