@@ -83,10 +83,15 @@ def reproduce(alg: str, store_url: str, *, quick: bool = False, scheduler: str |
 
 
 def _metrics(store: Store, sweep_id: str, metric: str) -> list[tuple]:
+    """The sweep's rows of ``metric`` written by this code version (a store reused across code changes
+    keeps older runs in the same sweep partition; they must not be pooled with the new ones)."""
+    from radarflow.catalog.version import code_version
+
     con = rs.connect(store.loc)
     return con.execute(
-        "SELECT experiment, trial, variant, target_id, value FROM metrics WHERE sweep_id = ? AND metric = ?",
-        [sweep_id, metric],
+        "SELECT experiment, trial, variant, target_id, value FROM metrics WHERE sweep_id = ? AND metric = ? "
+        "AND code_version = ?",
+        [sweep_id, metric, code_version()],
     ).fetchall()
 
 
@@ -129,7 +134,8 @@ def analyse_hydra(store: Store, sweep_id: str) -> list[dict]:
         out.append(_row("median single / triple", ratio_ci(errs["single-bounce"], errs["triple-bounce"]), "10x (target >= 5)"))
     prec = _metrics(store, sweep_id, "precision_0p3")
     for v in ("single-bounce", "double-bounce", "triple-bounce"):
-        vals = [r[4] for r in prec if r[2] == v and r[0].startswith("hydra-fig12")]
+        # NaN: no scored detection in that trial (e.g. single bounce finds only the reflectors)
+        vals = [r[4] for r in prec if r[2] == v and r[0].startswith("hydra-fig12") and np.isfinite(r[4])]
         if vals:
             out.append(_row(f"precision@0.3 m, {v}", bootstrap_ci(vals, np.mean), "target >= 0.5"))
     strict = _strict_precision(store, sweep_id)
@@ -148,11 +154,13 @@ def analyse_hydra(store: Store, sweep_id: str) -> list[dict]:
 def _strict_precision(store: Store, sweep_id: str) -> dict[str, list[float]]:
     """Fig. 12 precision at 0.3 m with every non-target detection a false alarm (the stored metric leaves
     out detections of reflectors and walls, SPEC's "not scored" objects)."""
+    from radarflow.catalog.version import code_version
     from radarflow.ops.metrics import outline_points, precision_recall, targets
 
     con = rs.connect(store.loc)
     dets = con.execute("SELECT experiment, trial, variant, \"order\", x_m, y_m FROM detections WHERE sweep_id = ? "
-                       "AND experiment LIKE 'hydra-fig12%' AND variant <> 'baseline'", [sweep_id]).fetchall()
+                       "AND experiment LIKE 'hydra-fig12%' AND variant <> 'baseline' AND code_version = ?",
+                       [sweep_id, code_version()]).fetchall()
     by: dict[tuple[str, str], list[tuple]] = {}
     for exp, trial, _v, order, x, y in dets:
         by.setdefault((exp, trial), []).append((order, x, y))
@@ -347,11 +355,12 @@ def _muldar_ghost(store: Store, sweep_id: str, radius_m: float = 0.1) -> list[di
     """Section 6.5 on the ``muldar-ghost`` scene: per variant, the point-cloud detections within
     ``radius_m`` of the monostatic double-bounce ghost (:data:`GHOST_XY`) and the strongest score there
     relative to the variant's maximum (Mono sees the ghost; MULDAR should not)."""
+    from radarflow.catalog.version import code_version
     from radarflow.ops.scenarios_muldar import GHOST_XY
 
     con = rs.connect(store.loc)
     dets = con.execute("SELECT variant, x_m, y_m, score FROM detections WHERE sweep_id = ? "
-                       "AND experiment LIKE 'muldar-ghost%'", [sweep_id]).fetchall()
+                       "AND experiment LIKE 'muldar-ghost%' AND code_version = ?", [sweep_id, code_version()]).fetchall()
     out = []
     for v in ("mono", "multi", "muldar"):
         d = np.array([(x, y, sc) for vv, x, y, sc in dets if vv == v], float).reshape(-1, 3)

@@ -258,6 +258,17 @@ def _weights(m, inv_w, idx, w0, w1, w2, w3, fl, j):
     idx[j] = i
 
 
+@nb.njit(inline="always", fastmath=True)
+def _gather(r0, i0, r1, i1, idx, w0, w1, w2, w3, fl, j):
+    """Pass 2 of a look-up: the Keys value of table ``(r0, i0)`` and the linear value of the first-order
+    coupling table ``(r1, i1)`` at the bin and weights pass 1 (:func:`_weights`) stored for pixel ``j``."""
+    q = idx[j] - 1 + _OFF
+    v0r = w0[j] * r0[q] + w1[j] * r0[q + 1] + w2[j] * r0[q + 2] + w3[j] * r0[q + 3]
+    v0i = w0[j] * i0[q] + w1[j] * i0[q + 1] + w2[j] * i0[q + 2] + w3[j] * i0[q + 3]
+    f = fl[j]
+    return v0r, v0i, r1[q + 1] + f * (r1[q + 2] - r1[q + 1]), i1[q + 1] + f * (i1[q + 2] - i1[q + 1])
+
+
 @nb.njit(parallel=True, fastmath=True, cache=True)
 def _single_fast(tre, tim, kappa, px, py, tx, cwre, cwim, rx, fr, sq, inv_w, out):
     n_p = px.size
@@ -382,12 +393,7 @@ def _double_fast(t0r, t0i, t1r, t1i, kappa, px, py, anc, abar, rx, fr, sq, sc2, 
                     wrs[j] = crr[r, j] * er - cri[r, j] * xe
                     wis[j] = crr[r, j] * xe + cri[r, j] * er
                 for j in range(n):  # pass 2: gathers
-                    q = idx[j] - 1 + _OFF
-                    v0r = w0[j] * r0[q] + w1[j] * r0[q + 1] + w2[j] * r0[q + 2] + w3[j] * r0[q + 3]
-                    v0i = w0[j] * i0[q] + w1[j] * i0[q + 1] + w2[j] * i0[q + 2] + w3[j] * i0[q + 3]
-                    f = fl[j]
-                    v1r = r1[q + 1] + f * (r1[q + 2] - r1[q + 1])
-                    v1i = i1[q + 1] + f * (i1[q + 2] - i1[q + 1])
+                    v0r, v0i, v1r, v1i = _gather(r0, i0, r1, i1, idx, w0, w1, w2, w3, fl, j)
                     vr = v0r + bbs[j] * v1r
                     vi = v0i + bbs[j] * v1i
                     accr[j] += vr * wrs[j] - vi * wis[j]
@@ -452,12 +458,7 @@ def _triple_fast(t0r, t0i, t1r, t1i, kappa, px, py, upos, ia, ib, ebar, fr, sq, 
             r1 = t1r[k]
             i1 = t1i[k]
             for j in range(n):  # pass 2: gathers
-                q = idx[j] - 1 + _OFF
-                v0r = w0[j] * r0[q] + w1[j] * r0[q + 1] + w2[j] * r0[q + 2] + w3[j] * r0[q + 3]
-                v0i = w0[j] * i0[q] + w1[j] * i0[q + 1] + w2[j] * i0[q + 2] + w3[j] * i0[q + 3]
-                f = fl[j]
-                v1r = r1[q + 1] + f * (r1[q + 2] - r1[q + 1])
-                v1i = i1[q + 1] + f * (i1[q + 2] - i1[q + 1])
+                v0r, v0i, v1r, v1i = _gather(r0, i0, r1, i1, idx, w0, w1, w2, w3, fl, j)
                 vr = v0r + bb[j] * v1r
                 vi = v0i + bb[j] * v1i
                 zr = vr * cr[j] - vi * ci[j]
