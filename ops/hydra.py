@@ -372,17 +372,20 @@ def _stage_double(ym, beams, elements, grid, cols, params, s1):
     xy = grid.xy()[:, cols]
     az = grid.azimuth_deg[cols]
     tcrs, dets = [], []
+    far = _far_from(xy, [a.xy for a in s1], params.exclusion_radius_m)  # the same for every beam
+    iso: dict[tuple, np.ndarray] = {}
     for b in beams:
         anchors = _illuminated(b, s1, elements.tx_pos, params.anchor_min_gain_db)
         if not anchors:
             continue
         lo, hi = b.mainlobe_deg
         outside = (az < lo - params.mainlobe_margin_deg) | (az > hi + params.mainlobe_margin_deg)
-        valid = _far_from(xy, [a.xy for a in s1], params.exclusion_radius_m) & outside[None, :]
-        origin = np.zeros(2)
-        known = np.array([[np.hypot(*(a.xy - q.xy)) + np.hypot(*q.xy) for q in s1] for a in anchors])
-        valid &= _iso_delay_ok(xy, np.array([a.xy for a in anchors]), np.tile(origin, (len(anchors), 1)), known,
-                               params.iso_delay_exclusion_m)
+        key = tuple(np.round(np.ravel([a.xy for a in anchors]), 9))
+        if key not in iso:  # beams that illuminate the same anchors share the mask
+            known = np.array([[np.hypot(*(a.xy - q.xy)) + np.hypot(*q.xy) for q in s1] for a in anchors])
+            iso[key] = far & _iso_delay_ok(xy, np.array([a.xy for a in anchors]), np.zeros((len(anchors), 2)), known,
+                                           params.iso_delay_exclusion_m)
+        valid = iso[key] & outside[None, :]
         power = np.full(valid.shape, np.nan)
         if valid.any():
             mag = double_bounce(ym[b.config], b.weights, elements, b.chirp, xy[valid],
@@ -402,15 +405,19 @@ def _stage_triple(ym, beams, elements, grid, params, s1, s2):
     cols = np.ones(len(grid.azimuth_deg), bool)
     rx_side = s2 + s1 if params.triple_rx_anchors == "s1+s2" else s2
     tcrs, dets = [], []
+    far = _far_from(xy, [a.xy for a in s1 + s2], params.exclusion_radius_m)  # the same for every beam
+    iso: dict[tuple, np.ndarray] = {}
     for b in beams:
         tx_side = _illuminated(b, s1, elements.tx_pos, params.anchor_min_gain_db)
         pairs = [(p.xy, q.xy) for p in tx_side for q in rx_side]
         if not pairs:
             continue
-        valid = _far_from(xy, [a.xy for a in s1 + s2], params.exclusion_radius_m)
-        known = np.array([[np.hypot(*(p - k.xy)) + np.hypot(*(k.xy - q)) for k in s1 + s2] for p, q in pairs])
-        valid &= _iso_delay_ok(xy, np.array([p for p, _ in pairs]), np.array([q for _, q in pairs]), known,
-                               params.iso_delay_exclusion_m)
+        key = tuple(np.round(np.ravel(pairs), 9))
+        if key not in iso:  # beams that illuminate the same anchors share the mask
+            known = np.array([[np.hypot(*(p - k.xy)) + np.hypot(*(k.xy - q)) for k in s1 + s2] for p, q in pairs])
+            iso[key] = far & _iso_delay_ok(xy, np.array([p for p, _ in pairs]), np.array([q for _, q in pairs]),
+                                           known, params.iso_delay_exclusion_m)
+        valid = iso[key]
         power = np.full(valid.shape, np.nan)
         if valid.any():
             mag = triple_bounce(ym[b.config], b.weights, elements, b.chirp, xy[valid], np.array(pairs),
