@@ -67,7 +67,7 @@ def main() -> int:
         units = plan_units(Store(store_url), "hydra", SCENARIO)
         unit = units[0]
         ds = Store(store_url).open(SCENARIO)
-        n_beam = int(ds.sizes.get("config", 0)) or None
+        n_beam = int(ds.sizes["tx_config"])
 
         t0 = time.perf_counter()
         warm = run_unit(store_url, "hydra", unit, {}, sweep_id="warm-up")

@@ -548,8 +548,7 @@ def ring_map_exact(x: np.ndarray, y: np.ndarray, centre: np.ndarray, radii: np.n
                    yaw_rad: np.ndarray | None = None, half_bw: float = np.deg2rad(32.5), floor: float = 0.01,
                    wall: tuple | None = None) -> np.ndarray:
     """Eq. 6 for one position evaluated directly over the whole grid for every ring (numpy reference)."""
-    dx = np.asarray(x, float)[None, :] - centre[0] + 0.0 * np.asarray(y, float)[:, None]
-    dy = np.asarray(y, float)[:, None] - centre[1] + 0.0 * dx
+    dx, dy = np.meshgrid(np.asarray(x, float) - centre[0], np.asarray(y, float) - centre[1])
     rho = np.sqrt(dx**2 + dy**2) if wall is None else wall_range(dx, dy, centre, wall)
     az = np.arctan2(dy, dx) if yaw_rad is not None else None
     out = np.zeros_like(rho)
@@ -614,8 +613,7 @@ def sigma_superposition_map(x: np.ndarray, y: np.ndarray, centres: np.ndarray, r
     out = np.zeros((len(y), len(x)))
     if method == "exact":
         for c, r, s in zip(np.asarray(centres, float), ranges, sigmas):
-            dx = x[None, :] - c[0] + 0.0 * y[:, None]
-            dy = y[:, None] - c[1] + 0.0 * x[None, :]
+            dx, dy = np.meshgrid(x - c[0], y - c[1])
             rho = np.sqrt(dx**2 + dy**2) if wall is None else wall_range(dx, dy, c, wall)
             out += np.interp(rho, r, np.nan_to_num(s), left=0.0, right=0.0)
         return out
