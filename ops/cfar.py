@@ -20,12 +20,19 @@ Conventions (interpretations written down):
 * A clutter level of zero is floored at ``1e-12 * max(power)`` so the TCR is
   finite and scale invariant.
 
-``method="fast"`` is a numba sliding two-level histogram (Huang /
-Perreault-Hebert, with Huang's incremental search on the coarse level) over
-4096 equal-population levels of the map's global rank: it finds the level of
-the median and then the exact value among the ~P/4096
-pixels of that level, so it returns exactly the clutter of ``method="exact"``
-(a gather-and-sort over every cell), not a quantised approximation.
+``method="fast"`` is a numba sliding histogram over the cells' global ranks
+(Huang's sliding window with Perreault-Hebert's two-level search): every cell
+is replaced by its rank in the sorted map, so each rank is held by exactly one
+cell and the histogram is a bitset of 64-bit words plus a count per super
+block of 1024 ranks.  Per step the four changed window/guard column segments
+toggle their bits (2 x 17 + 2 x 7 cells), the median's super block moves
+incrementally from the previous cell's (Huang), the word is found by popcount
+and the bit by clearing lower set bits.  The median's rank indexes the sorted
+values, so ``method="fast"`` returns exactly the clutter of ``method="exact"``
+(a gather-and-sort over every cell), not a quantised approximation.  Why by
+hand: ``scipy.ndimage.rank_filter`` shares no work between neighbouring cells
+(about 190 ms on a 200 x 360 map here), and skimage's rank filters need a
+uint8/uint16 image, which would quantise the clutter.
 """
 
 from __future__ import annotations
@@ -41,9 +48,7 @@ from scipy import ndimage
 Scale = Literal["linear", "db"]
 SCALES: tuple[str, ...] = ("linear", "db")
 CfarMethod = Literal["fast", "exact"]
-_LEVELS = 4096
-_SHIFT = 6
-_FINE = 1 << _SHIFT
+_SUP = 10  # log2 of the ranks per super block (16 words of 64 bits)
 _FLOOR = 1e-12
 
 
@@ -73,138 +78,181 @@ def _col(j, dc, na, wrap):
 
 
 @nb.njit(inline="always")
-def _update(fine, coarse, levt, col, r0, r1, sign, cb):
-    """Add (sign=1) or remove a column's cells; returns (count change, change below coarse bin cb)."""
-    n = 0
+def _popcount(x):
+    x = x - ((x >> np.uint64(1)) & np.uint64(0x5555555555555555))
+    x = (x & np.uint64(0x3333333333333333)) + ((x >> np.uint64(2)) & np.uint64(0x3333333333333333))
+    x = (x + (x >> np.uint64(4))) & np.uint64(0x0F0F0F0F0F0F0F0F)
+    return np.int64((x * np.uint64(0x0101010101010101)) >> np.uint64(56))
+
+
+@nb.njit(inline="always")
+def _toggle(bits, rank, c, lo, hi, below_rank, sign, nvalid):
+    """Add (sign=1) or remove the cells ``rank[c, lo:hi + 1]`` of one column segment.
+
+    A rank is held by exactly one cell, so XOR sets or clears its bit.  Returns
+    the signed change in cells ranked below ``below_rank`` and in invalid cells
+    (ranks >= ``nvalid``: invalid cells sort after every valid one).
+    """
     below = 0
-    for i in range(r0, r1 + 1):
-        q = levt[col, i]
-        if q >= 0:
-            fine[q] += sign
-            coarse[q >> _SHIFT] += sign
-            n += sign
-            below += sign if (q >> _SHIFT) < cb else 0
-    return n, below
+    bad = 0
+    for t in range(lo, hi + 1):
+        r = np.int64(rank[c, t])
+        bits[r >> 6] ^= np.uint64(1) << np.uint64(r & 63)
+        below += r < below_rank
+        bad += r >= nvalid
+    return sign * below, sign * bad
+
+
+@nb.njit(inline="always")
+def _supcount(bits, cs):
+    """Window cells in super block ``cs`` (popcount of its words)."""
+    n = 0
+    w0 = cs << (_SUP - 6)
+    for w in range(w0, w0 + (1 << (_SUP - 6))):
+        n += _popcount(bits[w])
+    return n
+
+
+@nb.njit(inline="always")
+def _ncols(j, h, na, wrap):
+    """Columns of [j - h, j + h] inside the map."""
+    if wrap:
+        return 2 * h + 1
+    return min(na - 1, j + h) - max(0, j - h) + 1
 
 
 @nb.njit(parallel=True, cache=True)
-def _clutter_fast(x, levt, rows, cols, mval, mvalid, starts, hw, hg, wrap, out):
-    """Sliding ring histogram along azimuth; ``levt`` (azimuth, range) holds -1 for invalid cells."""
-    nr, na = x.shape
+def _clutter_fast(rank, vals, nvalid, hw, hg, wrap, nwords, out):
+    """Sliding rank-bitset median along azimuth; ``rank`` is (azimuth, range) int32."""
+    nr, na = out.shape
     for i in nb.prange(nr):
-        fine = np.zeros(_LEVELS, np.int32)
-        coarse = np.zeros(_LEVELS // _FINE, np.int32)
-        buf = np.empty((2 * hw + 1) ** 2)
+        bits = np.zeros(nwords, np.uint64)
         r0, r1 = max(0, i - hw), min(nr - 1, i + hw)
         g0, g1 = max(0, i - hg), min(nr - 1, i + hg)
-        n = 0
-        cb = 0  # coarse bin of the previous median and the count of cells below it
-        below = 0
+        cs = 0     # super block of the previous median
+        below = 0  # window cells ranked below super block cs
+        bad = 0    # invalid cells in the window
         for dc in range(-hw, hw + 1):
             c = _col(0, dc, na, wrap)
             if c >= 0:
-                dn, db = _update(fine, coarse, levt, c, r0, r1, 1, cb)
-                n += dn
+                bad += _toggle(bits, rank, c, r0, r1, 0, 1, nvalid)[1]
         for dc in range(-hg, hg + 1):
             c = _col(0, dc, na, wrap)
             if c >= 0:
-                dn, db = _update(fine, coarse, levt, c, g0, g1, -1, cb)
-                n += dn
+                bad += _toggle(bits, rank, c, g0, g1, 0, -1, nvalid)[1]
         for j in range(na):
             if j > 0:
-                c = _col(j, -hw - 1, na, wrap)
+                lim = cs << _SUP
+                c = _col(j, -hw - 1, na, wrap)  # leaves the window
                 if c >= 0:
-                    dn, db = _update(fine, coarse, levt, c, r0, r1, -1, cb)
-                    n += dn
-                    below += db
-                c = _col(j, hw, na, wrap)
+                    d0, d1 = _toggle(bits, rank, c, r0, r1, lim, -1, nvalid)
+                    below += d0
+                    bad += d1
+                c = _col(j, hw, na, wrap)  # enters the window
                 if c >= 0:
-                    dn, db = _update(fine, coarse, levt, c, r0, r1, 1, cb)
-                    n += dn
-                    below += db
-                c = _col(j, -hg - 1, na, wrap)
+                    d0, d1 = _toggle(bits, rank, c, r0, r1, lim, 1, nvalid)
+                    below += d0
+                    bad += d1
+                c = _col(j, -hg - 1, na, wrap)  # leaves the guard: a training cell again
                 if c >= 0:
-                    dn, db = _update(fine, coarse, levt, c, g0, g1, 1, cb)
-                    n += dn
-                    below += db
-                c = _col(j, hg, na, wrap)
+                    d0, d1 = _toggle(bits, rank, c, g0, g1, lim, 1, nvalid)
+                    below += d0
+                    bad += d1
+                c = _col(j, hg, na, wrap)  # enters the guard
                 if c >= 0:
-                    dn, db = _update(fine, coarse, levt, c, g0, g1, -1, cb)
-                    n += dn
-                    below += db
+                    d0, d1 = _toggle(bits, rank, c, g0, g1, lim, -1, nvalid)
+                    below += d0
+                    bad += d1
+            n = (r1 - r0 + 1) * _ncols(j, hw, na, wrap) - (g1 - g0 + 1) * _ncols(j, hg, na, wrap) - bad
             if n == 0:
                 out[i, j] = np.nan
                 continue
             k = n // 2
-            # move the coarse bin from the previous median's (Huang's incremental search)
+            # move the super block from the previous median's (Huang's incremental search);
+            # invalid ranks lie above every valid one, so the search never reaches them
             while below > k:
-                cb -= 1
-                below -= coarse[cb]
-            while below + coarse[cb] <= k:
-                below += coarse[cb]
-                cb += 1
+                cs -= 1
+                below -= _supcount(bits, cs)
+            sc = _supcount(bits, cs)
+            while below + sc <= k:
+                below += sc
+                cs += 1
+                sc = _supcount(bits, cs)
             cum = below
-            b = cb * _FINE
-            while cum + fine[b] <= k:
-                cum += fine[b]
-                b += 1
-            need = k - cum
-            if starts[b + 1] - starts[b] <= 4 * (2 * hw + 1) ** 2:
-                # the level's pixels in ascending value: the need-th one inside the ring is the median
-                # (branch-free: no early exit, the hit is selected arithmetically)
-                seen = 0
-                val = np.nan
-                for m in range(starts[b], starts[b + 1]):
-                    dr = abs(rows[m] - i)
-                    dc = abs(cols[m] - j)
-                    if wrap:
-                        dc = min(dc, na - dc)
-                    inring = (dr <= hw) & (dc <= hw) & ((dr > hg) | (dc > hg)) & mvalid[m]
-                    val = mval[m] if (inring & (seen == need)) else val
-                    seen += inring
-                out[i, j] = val
-            else:
-                # crowded level (only with many equal values): collect the window's cells of it and select
-                nbuf = 0
-                for ri in range(r0, r1 + 1):
-                    for dc in range(-hw, hw + 1):
-                        c = _col(j, dc, na, wrap)
-                        if c < 0 or (abs(ri - i) <= hg and abs(dc) <= hg):
-                            continue
-                        if levt[c, ri] == b:
-                            buf[nbuf] = x[ri, c]
-                            nbuf += 1
-                out[i, j] = np.sort(buf[:nbuf])[need]
+            w = cs << (_SUP - 6)
+            pc = _popcount(bits[w])
+            while cum + pc <= k:
+                cum += pc
+                w += 1
+                pc = _popcount(bits[w])
+            word = bits[w]
+            for _ in range(k - cum):
+                word &= word - np.uint64(1)  # clear the lower set bits
+            out[i, j] = vals[(w << 6) + _popcount((word & (~word + np.uint64(1))) - np.uint64(1))]
 
 
 @nb.njit(cache=True)
-def _levels(order, xf, okf, nr, na):
-    """Equal-population levels of the global rank ``order`` (one pass instead of ~10 numpy calls).
+def _ranks(keys, xf, nr, na, ibits):
+    """Rank table (azimuth, range) int32 and the values in rank order, from the sorted ``keys``.
 
-    Returns ``levt`` (azimuth, range) int32 level per cell (-1 where invalid), the cells' rows,
-    columns, values and validity in ascending value order, and each level's start in that order.
+    ``keys`` are the cells' float64 bit patterns with the low ``ibits`` bits
+    replaced by the flat index, sorted; an insertion pass restores the exact
+    value order among cells whose truncated patterns tie.
     """
-    size = order.size
-    levt = np.empty((na, nr), np.int32)
-    rows = np.empty(size, np.int64)
-    cols = np.empty(size, np.int64)
-    mval = np.empty(size)
-    mvalid = np.empty(size, np.bool_)
-    starts = np.zeros(_LEVELS + 1, np.int64)
+    size = keys.size
+    mask = (np.int64(1) << ibits) - 1
+    order = np.empty(size, np.int64)
+    for m in range(size):
+        order[m] = keys[m] & mask
+    for m in range(1, size):
+        p = order[m]
+        v = xf[p]
+        t = m - 1
+        while t >= 0 and xf[order[t]] > v:
+            order[t + 1] = order[t]
+            t -= 1
+        order[t + 1] = p
+    rank = np.empty((na, nr), np.int32)
+    vals = np.empty(size)
     for m in range(size):
         p = order[m]
-        q = (m * _LEVELS) // size
         r = p // na
-        c = p - r * na
-        rows[m] = r
-        cols[m] = c
-        mval[m] = xf[p]
-        mvalid[m] = okf[p]
-        levt[c, r] = q if okf[p] else -1
-        starts[q + 1] += 1
-    for q in range(_LEVELS):
-        starts[q + 1] += starts[q]
-    return levt, rows, cols, mval, mvalid, starts
+        rank[p - r * na, r] = m
+        vals[m] = xf[p]
+    return rank, vals
+
+
+@nb.njit(cache=True)
+def _keys(xf, okf, ibits):
+    """Sort keys: each value's float64 bit pattern made monotone as int64 (negative values
+    have their magnitude bits flipped; -0.0 -> +0.0; invalid cells -> +inf, after every
+    valid value), with the low ``ibits`` bits replaced by the flat index.
+    Returns (keys, number of valid cells)."""
+    low = (np.int64(1) << ibits) - 1
+    flip = np.int64(0x7FFFFFFFFFFFFFFF)
+    keys = np.empty(xf.size, np.int64)
+    nvalid = 0
+    for m in range(xf.size):
+        v = xf[m] + 0.0 if okf[m] else np.inf
+        nvalid += okf[m]
+        b = np.int64(np.float64(v).view(np.int64))
+        if b < 0:
+            b ^= flip
+        keys[m] = (b & ~low) | m
+    return keys, nvalid
+
+
+def _clutter_ranked(x: np.ndarray, ok: np.ndarray, hw: int, hg: int, wrap: bool) -> np.ndarray:
+    """Global ranks (one int64 sort of bit patterns + index), then the sliding bitset median."""
+    size = x.size
+    ibits = max(1, int(size - 1).bit_length())
+    keys, nvalid = _keys(x.ravel(), ok.ravel(), ibits)
+    keys.sort()
+    rank, vals = _ranks(keys, np.where(ok, x, np.inf).ravel(), x.shape[0], x.shape[1], ibits)
+    nwords = ((size >> _SUP) + 2) << (_SUP - 6)  # whole super blocks, one spare past the last rank
+    out = np.empty(x.shape)
+    _clutter_fast(rank, vals, nvalid, hw, hg, wrap, nwords, out)
+    return out
 
 
 def clutter_map(power: np.ndarray, *, window: int = 17, guard: int = 7, wrap: bool = False,
@@ -243,10 +291,7 @@ def clutter_map(power: np.ndarray, *, window: int = 17, guard: int = 7, wrap: bo
     if method == "exact":
         out = _clutter_exact(x, ok, hw, hg, wrap)
     else:
-        order = np.argsort(x, axis=None)
-        levt, rows, cols, mval, mvalid, starts = _levels(order, x.ravel(), ok.ravel(), x.shape[0], x.shape[1])
-        out = np.empty(x.shape)
-        _clutter_fast(x, levt, rows, cols, mval, mvalid, starts, hw, hg, bool(wrap), out)
+        out = _clutter_ranked(x, ok, hw, hg, bool(wrap))
     out[~ok] = np.nan
     return out
 

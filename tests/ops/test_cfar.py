@@ -94,3 +94,20 @@ def test_errors_name_the_problem():
         clutter_map(np.ones((20, 10)), wrap=True)
     with pytest.raises(ValueError, match="scale 'log' is not known; valid scales: linear, db"):
         tcr_map(np.ones((2, 2)), np.ones((2, 2)), scale="log")
+
+
+def test_fast_equals_exact_on_random_maps_with_masks_ties_and_negative_values():
+    """The rank-bitset kernel is exact: ties, negative values, masks, wrap, odd sizes."""
+    rng = np.random.default_rng(11)
+    for case in range(40):
+        nr, na = int(rng.integers(17, 45)), int(rng.integers(17, 70))
+        x = rng.exponential(size=(nr, na)) * (1e-6 if case % 4 == 1 else 1.0)
+        if case % 3 == 0:
+            x = np.round(x, 1)  # many equal values
+        if case % 5 == 0:
+            x = x - 0.5  # negative values sort before zero
+        valid = rng.random((nr, na)) > 0.4 * rng.random()
+        wrap = bool(case % 2)
+        fast = clutter_map(x, valid=valid, wrap=wrap)
+        exact = clutter_map(x, valid=valid, wrap=wrap, method="exact")
+        np.testing.assert_array_equal(fast, exact, err_msg=f"case {case}")
