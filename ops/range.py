@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from typing import Literal
 
+import dask
 import numpy as np
 import xarray as xr
 
@@ -72,13 +73,15 @@ def average_chirps(iq: xr.DataArray, frame_valid: xr.DataArray | None = None) ->
     if missing:
         raise ValueError(f"iq has dims {tuple(iq.dims)!r}; it lacks {sorted(missing)!r}")
     if frame_valid is None:
-        frame_valid = xr.DataArray(np.ones(iq.sizes["frame"], bool), dims=("frame",))
-    valid = frame_valid.astype(bool)
-    n_valid = int(np.asarray(valid.sum()))
+        valid = np.ones(iq.sizes["frame"], bool)
+    else:
+        valid = np.asarray(frame_valid.values, bool)  # small: computed once, not per use
+    n_valid = int(valid.sum())
     if n_valid == 0:
         raise ValueError(f"no valid frame in this cell (frame_valid is all false over {iq.sizes['frame']} frames)")
-    data = xr.where(valid, iq.astype(np.complex128), 0.0)
-    total = data.sum(("frame", "chirp"))
+    data = iq if valid.all() else iq.where(xr.DataArray(valid, dims=("frame",)), 0)
+    # complex128 accumulation without a complex128 copy of the cube (numpy/dask sum with dtype)
+    total = data.sum(("frame", "chirp"), dtype=np.complex128)
     out = total / (n_valid * iq.sizes["chirp"])
     out.attrs = {"units": "1", "long_name": "IF samples averaged over valid frames and chirps"}
     return out
@@ -121,15 +124,16 @@ def cell_if_vectors(
     Returns ``(y, y_background)`` as numpy (tx_config, rx, sample) complex128;
     ``y_background`` is None without a background cell.
     """
-    def prep(ds: xr.Dataset) -> np.ndarray:
+    def lazy(ds: xr.Dataset) -> xr.DataArray:
         fv = ds["frame_valid"] if "frame_valid" in ds else None
-        y = apply_window(average_chirps(ds["iq"], fv), window)
-        return np.asarray(y.transpose("tx_config", "rx", "sample").values)
+        return apply_window(average_chirps(ds["iq"], fv), window).transpose("tx_config", "rx", "sample")
 
-    y = prep(cell)
+    # one compute for the cell and its background: their chunks are read and reduced concurrently
+    parts = dask.compute(lazy(cell), *([] if background is None else [lazy(background)]))
+    y = np.asarray(parts[0].values)
     y_bg = None
     if background is not None:
-        y_bg = prep(background)
+        y_bg = np.asarray(parts[1].values)
         if y_bg.shape != y.shape:
             raise ValueError(f"background cell has shape {y_bg.shape!r}; the cell has {y.shape!r}")
     return y, y_bg
