@@ -155,11 +155,19 @@ class Store:
             known = ", ".join(self.experiments()) or "none"
             raise StoreError(f"no experiment {name!r} in store {self.loc.url!r}; experiments: {known}")
 
-    def open(self, name: str) -> xr.Dataset:
-        """The experiment as a lazy, dask-backed Dataset (nothing is computed)."""
+    def open(self, name: str, *, dask: bool = True) -> xr.Dataset:
+        """The experiment as a lazy Dataset (nothing is read but metadata).
+
+        ``dask=True`` (default) backs every variable by dask, one task per
+        zarr chunk.  ``dask=False`` gives xarray's lazily indexed zarr arrays:
+        ``ds.sel(...).values`` then reads just those chunks, without a
+        scheduler call per variable (~3x faster for the small per-cell reads of
+        one Hydra unit, which already runs as one task of the flow's executor).
+        """
         self._require(name)
         return xr.open_zarr(
-            self.loc.zarr_store("experiments", name, read_only=True), consolidated=False, chunks={}, zarr_format=3
+            self.loc.zarr_store("experiments", name, read_only=True), consolidated=False,
+            chunks={} if dask else None, zarr_format=3,
         )
 
     def ledger(self, name: str) -> dict[str, dict]:

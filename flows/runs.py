@@ -217,7 +217,9 @@ def run_unit(store_url: str, alg: str, unit: Unit, params: dict, sweep_id: str =
     keys = unit_run_keys(store, alg, unit, resolved, dv)
     if resume and all(rs.has_part(store.loc, "metrics", sweep_id=sweep_id, algorithm=alg, run_key=k) for k in keys.values()):
         return {"unit": asdict(unit), "run_keys": keys, "skipped": True}
-    ds = store.open(unit.experiment)
+    # Hydra reads one small cell (+ background) per unit: plain lazy zarr arrays avoid a dask
+    # scheduler call per variable; MPL and MULDAR read many cells and keep the dask-backed view.
+    ds = store.open(unit.experiment, dask=alg != "hydra")
     background = _hydra_background(ds, unit) if alg == "hydra" else None
     if alg == "mpl" and unit.background:
         bg_trial = unit.background[0].rsplit("__", 1)[1]

@@ -440,6 +440,19 @@ def _combine(tcrs, shape, cols) -> tuple[np.ndarray, np.ndarray]:
     return tcr_full, pow_full
 
 
+def _load_small(cell: xr.Dataset, background: xr.Dataset | None) -> tuple[xr.Dataset, xr.Dataset | None]:
+    """Load every variable but ``iq`` of the cell (and its background) in one dask compute.
+
+    The chirp, array and pose variables are tiny but each ``.values`` of a
+    lazy one is a separate zarr read (and scheduler call when dask-backed);
+    ``iq`` stays lazy and is reduced by :func:`radarflow.ops.range.cell_if_vectors`.
+    """
+    parts = [d for d in (cell, background) if d is not None]
+    small = [d.drop_vars("iq", errors="ignore").load() for d in parts]  # one compute per dataset
+    loaded = [d.assign({k: v.variable for k, v in sm.data_vars.items()}) for d, sm in zip(parts, small)]
+    return loaded[0], (loaded[1] if background is not None else None)
+
+
 def hydra_localize(cell: xr.Dataset, params: HydraParams, *, background: xr.Dataset | None = None) -> AlgorithmResult:
     """Hydra's sequential multi-bounce localisation of one capture cell.
 
@@ -470,6 +483,7 @@ def hydra_localize(cell: xr.Dataset, params: HydraParams, *, background: xr.Data
     Section 4.3, eqs. (4), (9), (10); see the module docstring for every
     interpretation.
     """
+    cell, background = _load_small(cell, background)
     elements = Elements(np.asarray(cell["tx_pos"].transpose("tx", "xy").values, float),
                         np.asarray(cell["rx_pos"].transpose("rx", "xy").values, float))
     beams = _beams(cell, params, elements)
