@@ -7,6 +7,7 @@ Layout under the store root (local folder or fsspec URL)::
     ledger/<name>/layout.json      written once the template is complete
     ledger/<name>/cells/<cell>.json  one per ingested cell: sources (size, mtime, sha256)
     locks/<name>.lock              local stores only: one ingest of an experiment at a time
+    tmp/products/                  local stores only: products being written (moved into place when complete)
     results/<table>/sweep_id=.../algorithm=.../part-<run_key>.parquet
 
 Ingest protocol (atomic per capture cell, idempotent):
@@ -407,7 +408,20 @@ class Store:
         path = ("experiments", name, "products", algorithm, run_key)
         root = zarr.open_group(self.loc.zarr_store("experiments", name), mode="r+")
         root.require_group("products").require_group(algorithm)  # explicit groups: the hierarchy stays valid
-        ds.to_zarr(self.loc.zarr_store(*path), mode="w", consolidated=False, zarr_format=3)
+        if not self.loc.is_local:  # object stores have no atomic rename: written in place
+            ds.to_zarr(self.loc.zarr_store(*path), mode="w", consolidated=False, zarr_format=3)
+            return "/".join(path[2:])
+        # Local stores: written under tmp/ (outside the zarr hierarchy), then moved into place with
+        # renames, so a reader or a killed writer never sees a half-written product.
+        tag = f"{os.getpid()}-{time.time_ns()}"
+        tmp = ("tmp", "products", f"new-{tag}")
+        ds.to_zarr(self.loc.zarr_store(*tmp), mode="w", consolidated=False, zarr_format=3)
+        final, staged = self.loc.path(*path), self.loc.path(*tmp)
+        old = self.loc.path("tmp", "products", f"old-{tag}")
+        if os.path.exists(final):
+            os.replace(final, old)
+        os.replace(staged, final)
+        shutil.rmtree(old, ignore_errors=True)
         return "/".join(path[2:])
 
     def open_product(self, name: str, algorithm: str, run_key: str) -> xr.Dataset:

@@ -222,3 +222,23 @@ def test_sigkill_at_every_step_then_rerun_equals_clean(tmp_path):
         for k in ref[0]:
             np.testing.assert_array_equal(got[0][k], ref[0][k], err_msg=f"{step}: {k}")
         assert got[1] == ref[1] and got[2] == ref[2], step
+
+
+def test_product_write_is_staged_and_replaces_atomically(tmp_path, store_root):
+    """Products are written under tmp/ and renamed into place: a rewrite replaces, nothing is left
+    behind, and a writer killed mid-write (its staging folder left in tmp/) is invisible to readers."""
+    s = Store(store_root)
+    s.ingest(write_native_experiment(tmp_path / "e", spec_uwb(), "prod-exp"))
+    maps = xr.Dataset({"m": (("y", "x"), np.arange(6.0).reshape(2, 3))})
+    key = s.write_product("prod-exp", "mpl", "abc123", maps, {"run_key": "abc123", "params": {"w": 3}})
+    assert key == "products/mpl/abc123"
+    s.write_product("prod-exp", "mpl", "abc123", maps * 2, {"run_key": "abc123"})
+    got = s.open_product("prod-exp", "mpl", "abc123")
+    np.testing.assert_array_equal(got["m"].values, 2 * maps["m"].values)
+    staging = Path(store_root) / "tmp" / "products"
+    assert list(staging.iterdir()) == []
+    # a killed writer's staging folder: not listed as a product, the store still opens
+    (staging / "new-dead-1").mkdir()
+    (staging / "new-dead-1" / "zarr.json").write_text("{")
+    assert [k for k in s.loc.listdir("experiments", "prod-exp", "products", "mpl") if k != "zarr.json"] == ["abc123"]
+    assert s.open("prod-exp").sizes == s.open("prod-exp").sizes
