@@ -23,15 +23,15 @@ Conventions (interpretations written down):
 ``method="fast"`` is a numba sliding histogram over the cells' global ranks
 (Huang's sliding window with Perreault-Hebert's two-level search): every cell
 is replaced by its rank in the sorted map, so each rank is held by exactly one
-cell and the histogram is a bitset of 64-bit words plus a count per super
-block of 1024 ranks.  Per step the four changed window/guard column segments
-toggle their bits (2 x 17 + 2 x 7 cells), the median's super block moves
+cell and the histogram is a bitset of 64-bit words.  Per step the four changed
+window/guard column segments toggle their bits (2 x 17 + 2 x 7 cells); the
+median's super block (512 ranks = 8 words, counted by popcount) moves
 incrementally from the previous cell's (Huang), the word is found by popcount
 and the bit by clearing lower set bits.  The median's rank indexes the sorted
 values, so ``method="fast"`` returns exactly the clutter of ``method="exact"``
 (a gather-and-sort over every cell), not a quantised approximation.  Why by
 hand: ``scipy.ndimage.rank_filter`` shares no work between neighbouring cells
-(about 190 ms on a 200 x 360 map here), and skimage's rank filters need a
+(190-300 ms on a 200 x 360 map here), and skimage's rank filters need a
 uint8/uint16 image, which would quantise the clutter.
 """
 
@@ -48,7 +48,7 @@ from scipy import ndimage
 Scale = Literal["linear", "db"]
 SCALES: tuple[str, ...] = ("linear", "db")
 CfarMethod = Literal["fast", "exact"]
-_SUP = 10  # log2 of the ranks per super block (16 words of 64 bits)
+_SUP = 9  # log2 of the ranks per super block (8 words of 64 bits)
 _FLOOR = 1e-12
 
 
@@ -99,7 +99,8 @@ def _toggle(bits, rank, c, lo, hi, below_rank, sign, nvalid):
         r = np.int64(rank[c, t])
         bits[r >> 6] ^= np.uint64(1) << np.uint64(r & 63)
         below += r < below_rank
-        bad += r >= nvalid
+        if nvalid is not None:  # None (every cell valid): numba prunes the count at compile time
+            bad += r >= nvalid
     return sign * below, sign * bad
 
 
@@ -251,7 +252,7 @@ def _clutter_ranked(x: np.ndarray, ok: np.ndarray, hw: int, hg: int, wrap: bool)
     rank, vals = _ranks(keys, np.where(ok, x, np.inf).ravel(), x.shape[0], x.shape[1], ibits)
     nwords = ((size >> _SUP) + 2) << (_SUP - 6)  # whole super blocks, one spare past the last rank
     out = np.empty(x.shape)
-    _clutter_fast(rank, vals, nvalid, hw, hg, wrap, nwords, out)
+    _clutter_fast(rank, vals, None if nvalid == size else nvalid, hw, hg, wrap, nwords, out)
     return out
 
 
