@@ -764,6 +764,43 @@ def double_bounce(y: np.ndarray, tx_weights: np.ndarray, elements: Elements, chi
     return out_abs.reshape(shape) if average else out_c.reshape(n_k, *shape)
 
 
+@nb.njit(parallel=True, cache=True, fastmath=True)
+def _pair_filters(u_d, delta, m, v_d, eps, ia, ib, c2):
+    """Per anchor pair k = (a, b) (eq. 10's fixed legs): with ``q0[t] = sum_r M[t, r] V[b, r]`` and
+    ``q1[t] = sum_r M[t, r] V[b, r] eps[k, r]``, returns ``z0 = sum_t U[a, t] q0[t]`` and
+    ``z1 = j c2 sum_t U[a, t] (delta[k, t] q0[t] + q1[t])``, each (K, W).
+
+    A loop instead of numpy's batched matmul: these are 9 x 16 x 256 products per pair, where
+    OpenBLAS's worker threads would then spin and take the cores from the imaging kernel.
+    """
+    n_k, n_t, n_r = m.shape
+    n_w = v_d.shape[-1]
+    z0 = np.zeros((n_k, n_w), np.complex128)
+    z1 = np.zeros((n_k, n_w), np.complex128)
+    for k in nb.prange(n_k):
+        q0 = np.empty(n_w, np.complex128)
+        q1 = np.empty(n_w, np.complex128)
+        a, b = ia[k], ib[k]
+        for t in range(n_t):
+            q0[:] = 0
+            q1[:] = 0
+            for r in range(n_r):
+                c = m[k, t, r]
+                ce = c * eps[k, r]
+                for w in range(n_w):
+                    vv = v_d[b, r, w]
+                    q0[w] += c * vv
+                    q1[w] += ce * vv
+            dl = delta[k, t]
+            for w in range(n_w):
+                uu = u_d[a, t, w]
+                z0[k, w] += uu * q0[w]
+                z1[k, w] += uu * (dl * q0[w] + q1[w])
+        for w in range(n_w):
+            z1[k, w] *= 1j * c2
+    return z0, z1
+
+
 def triple_bounce(y: np.ndarray, tx_weights: np.ndarray, elements: Elements, chirp: Chirp, points: np.ndarray,
                   pairs: np.ndarray, *, method: Method = "fast", upsample: int = 8,
                   average: bool = False) -> np.ndarray:
@@ -800,17 +837,20 @@ def triple_bounce(y: np.ndarray, tx_weights: np.ndarray, elements: Elements, chi
         return np.abs(maps).mean(0).reshape(shape) if average else maps.reshape(n_k, *shape)
     n_fft, kappa, fr, sq, sc2 = _constants(chirp, upsample)
     rx = np.asarray(elements.rx_pos, float)
-    u, delta, abar = _anchor_prefilter(w_act, tx_act, pa, chirp)  # (K, T, W)
-    d_r = _dist(rx[None, :, :], pb[:, None, :])  # (K, R)
+    # the pre-filters depend on one anchor each: computed per distinct anchor (|S1|, |S2| of them), not per pair
+    ua, inv_a = np.unique(pa, axis=0, return_inverse=True)
+    ub, inv_b = np.unique(pb, axis=0, return_inverse=True)
+    inv_a, inv_b = inv_a.reshape(-1), inv_b.reshape(-1)
+    u_d, delta_d, abar_d = _anchor_prefilter(w_act, tx_act, ua, chirp)  # (A, T, W)
+    delta, abar = delta_d[inv_a], abar_d[inv_a]
+    d_rd = _dist(rx[None, :, :], ub[:, None, :])  # (B, R)
+    d_r = d_rd[inv_b]  # (K, R)
     dbar = d_r.mean(axis=1)
-    eps = d_r - dbar[:, None]
-    v = y[None] * _psi(d_r, chirp)  # (K, R, W)
+    v_d = y[None] * _psi(d_rd, chirp)  # (B, R, W)
     # cross term of the chirp term between the fixed legs: exp(+j 2 pi S A_t D_r / c^2), exact
     m = np.exp(2j * np.pi * sc2 * _dist(tx_act[None, :, :], pa[:, None, :])[:, :, None] * d_r[:, None, :])
-    q0 = np.matmul(m, v)  # (K, T, W): sum_r M V
-    q1 = np.matmul(m, v * eps[:, :, None])
-    z0 = (u * q0).sum(axis=1)
-    z1 = 2j * np.pi * sc2 * ((u * delta[:, :, None] * q0).sum(axis=1) + (u * q1).sum(axis=1))
+    z0, z1 = _pair_filters(u_d, delta, m, v_d, d_r - dbar[:, None], inv_a.astype(np.int64), inv_b.astype(np.int64),
+                           2 * np.pi * sc2)
     ebar = abar + dbar
     reach = kappa * 2 * (_radius(np.stack([px, py], -1)) + _radius(pa, pb))  # at |a - p''| + |p'' - b|
     t0r, t0i = _tables(z0, n_fft, reach)
