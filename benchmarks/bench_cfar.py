@@ -1,7 +1,7 @@
 """Benchmark: 2-D OS-CFAR clutter (17 x 17 window, 7 x 7 guard, median) on a 200 x 360 map.
 
 Compares, in the same run, :func:`radarflow.ops.cfar.clutter_map` (numba
-sliding histogram, exact median) with ``scipy.ndimage.rank_filter`` on the
+sliding median over a bitset of the cells' global ranks, exact) with ``scipy.ndimage.rank_filter`` on the
 240-cell ring footprint (the same statistic) and, for scale,
 ``scipy.ndimage.median_filter(size=17)`` (no guard).  Prints one JSON line;
 exits 1 when the fast median exceeds 10 ms or is less than 20x faster than
