@@ -32,6 +32,7 @@ import hashlib
 import json
 import os
 import shutil
+import threading
 import time
 import zipfile
 from collections.abc import Callable, Iterator
@@ -61,6 +62,9 @@ LOCK_STALE_S = 6 * 3600
 class StoreError(ValueError):
     """A store-level problem (missing experiment, existing data, concurrent ingest)."""
 
+
+_OPEN_CACHE: collections.OrderedDict = collections.OrderedDict()  # Store.open metadata, see there
+_OPEN_LOCK = threading.Lock()
 
 @dataclass
 class Cell:
@@ -164,12 +168,43 @@ class Store:
         ``ds.sel(...).values`` then reads just those chunks, without a
         scheduler call per variable (~3x faster for the small per-cell reads of
         one Hydra unit, which already runs as one task of the flow's executor).
+
+        On local stores the opened metadata is reused within the process while
+        the experiment's group metadata, ``layout.json`` and ledger folder are
+        unchanged (their mtimes; every ingest changes the ledger folder), which
+        saves ~0.1 s per run unit; array data is always read from disk when used.
         """
         self._require(name)
-        return xr.open_zarr(
-            self.loc.zarr_store("experiments", name, read_only=True), consolidated=False,
-            chunks={} if dask else None, zarr_format=3,
-        )
+        token = self._state_token(name)
+        key = (self.loc.url, name, bool(dask), token)
+        if token is not None:
+            with _OPEN_LOCK:
+                hit = _OPEN_CACHE.get(key)
+                if hit is not None:
+                    _OPEN_CACHE.move_to_end(key)
+                    return hit.copy(deep=False)
+        zs = self.loc.zarr_store("experiments", name, read_only=True)
+        if dask:
+            ds = xr.open_zarr(zs, consolidated=False, chunks={}, zarr_format=3)
+        else:  # cache=False: a plain lazy array is never kept in memory once read
+            ds = xr.open_dataset(zs, engine="zarr", consolidated=False, chunks=None, zarr_format=3, cache=False)
+        if token is not None:
+            with _OPEN_LOCK:
+                _OPEN_CACHE[key] = ds
+                while len(_OPEN_CACHE) > 8:
+                    _OPEN_CACHE.popitem(last=False)
+            return ds.copy(deep=False)
+        return ds
+
+    def _state_token(self, name: str) -> tuple | None:
+        """mtimes that change whenever the experiment's metadata can (local stores only)."""
+        if not self.loc.is_local:
+            return None
+        try:
+            return tuple(os.stat(self.loc.path(*parts)).st_mtime_ns for parts in (
+                ("experiments", name, "zarr.json"), ("ledger", name, "layout.json"), ("ledger", name, "cells")))
+        except OSError:
+            return None
 
     def ledger(self, name: str) -> dict[str, dict]:
         """Ledger entries of the ingested cells, by cell key."""

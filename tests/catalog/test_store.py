@@ -242,3 +242,20 @@ def test_product_write_is_staged_and_replaces_atomically(tmp_path, store_root):
     (staging / "new-dead-1" / "zarr.json").write_text("{")
     assert [k for k in s.loc.listdir("experiments", "prod-exp", "products", "mpl") if k != "zarr.json"] == ["abc123"]
     assert s.open("prod-exp").sizes == s.open("prod-exp").sizes
+
+
+def test_open_reuses_metadata_only_while_the_experiment_is_unchanged(tmp_path, store_root):
+    """Store.open keeps opened metadata per process; any ingest invalidates it, and callers get copies."""
+    s = Store(store_root)
+    s.ingest(write_native_experiment(tmp_path / "e", spec_uwb(), "cached"))
+    for dask_backed in (True, False):
+        a, b = s.open("cached", dask=dask_backed), s.open("cached", dask=dask_backed)
+        a.attrs["scribble"] = 1
+        assert "scribble" not in b.attrs and "scribble" not in s.open("cached", dask=dask_backed).attrs
+        assert a.sizes["slow_time"] == 40
+    new = spec_uwb(n_slow=50, seed=9)
+    s.ingest(write_native_experiment(tmp_path / "e2", new, "cached"), overwrite=True)
+    for dask_backed in (True, False):
+        got = s.open("cached", dask=dask_backed)
+        assert got.sizes["slow_time"] == 50
+        np.testing.assert_array_equal(got.iq.values, new.iq.values)
