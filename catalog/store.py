@@ -66,6 +66,7 @@ class StoreError(ValueError):
 _OPEN_CACHE: collections.OrderedDict = collections.OrderedDict()  # Store.open metadata, see there
 _OPEN_LOCK = threading.Lock()
 
+
 @dataclass
 class Cell:
     """One capture cell to ingest: where it goes and what fills it."""
@@ -172,7 +173,8 @@ class Store:
         On local stores the opened metadata is reused within the process while
         the experiment's group metadata, ``layout.json`` and ledger folder are
         unchanged (their mtimes; every ingest changes the ledger folder), which
-        saves ~0.1 s per run unit; array data is always read from disk when used.
+        saves the 50-100 ms an open costs here; array data is always read from
+        disk when used.
         """
         self._require(name)
         token = self._state_token(name)

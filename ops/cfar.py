@@ -91,7 +91,8 @@ def _toggle(bits, rank, c, lo, hi, below_rank, sign, nvalid):
 
     A rank is held by exactly one cell, so XOR sets or clears its bit.  Returns
     the signed change in cells ranked below ``below_rank`` and in invalid cells
-    (ranks >= ``nvalid``: invalid cells sort after every valid one).
+    (ranks >= ``nvalid``: invalid cells sort after every valid one; 0 when ``nvalid``
+    is None, i.e. every cell is valid).
     """
     below = 0
     bad = 0

@@ -441,7 +441,7 @@ def _combine(tcrs, shape, cols) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _load_small(cell: xr.Dataset, background: xr.Dataset | None) -> tuple[xr.Dataset, xr.Dataset | None]:
-    """Load every variable but ``iq`` of the cell (and its background) in one dask compute.
+    """Load every variable but ``iq`` of the cell (and its background): one load per dataset.
 
     The chirp, array and pose variables are tiny but each ``.values`` of a
     lazy one is a separate zarr read (and scheduler call when dask-backed);

@@ -770,8 +770,9 @@ def _pair_filters(u_d, delta, m, v_d, eps, ia, ib, c2):
     ``q1[t] = sum_r M[t, r] V[b, r] eps[k, r]``, returns ``z0 = sum_t U[a, t] q0[t]`` and
     ``z1 = j c2 sum_t U[a, t] (delta[k, t] q0[t] + q1[t])``, each (K, W).
 
-    A loop instead of numpy's batched matmul: these are 9 x 16 x 256 products per pair, where
-    OpenBLAS's worker threads would then spin and take the cores from the imaging kernel.
+    A loop instead of numpy's batched matmul (9 x 16 x 256 products per pair): in complex128 that
+    took 2-8 ms here, and in complex64 it went through OpenBLAS, whose worker threads then spun
+    and took the cores from the imaging kernel that follows.
     """
     n_k, n_t, n_r = m.shape
     n_w = v_d.shape[-1]

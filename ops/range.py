@@ -128,7 +128,8 @@ def cell_if_vectors(
         fv = ds["frame_valid"] if "frame_valid" in ds else None
         return apply_window(average_chirps(ds["iq"], fv), window).transpose("tx_config", "rx", "sample")
 
-    # one compute for the cell and its background: their chunks are read and reduced concurrently
+    # one compute for the cell and its background: dask-backed chunks are read and reduced
+    # concurrently; plain lazy arrays (Store.open(dask=False)) are read by .values below
     parts = dask.compute(lazy(cell), *([] if background is None else [lazy(background)]))
     y = np.asarray(parts[0].values)
     y_bg = None
