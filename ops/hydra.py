@@ -92,7 +92,7 @@ import xarray as xr
 from radarflow.ops import metrics as _metrics
 from radarflow.ops.cfar import clutter_map, peaks, tcr_map, threshold_mask
 from radarflow.ops.detections import AlgorithmResult, Detection
-from radarflow.ops.multibounce import Chirp, Elements, PolarGrid, double_bounce, single_bounce, triple_bounce
+from radarflow.ops.multibounce import Chirp, Elements, PolarGrid, double_bounce, single_bounce_beams, triple_bounce
 from radarflow.ops.range import cell_if_vectors
 from radarflow.schemas.conventions import C, centre_frequency_hz, local_to_global
 
@@ -182,8 +182,15 @@ def beam_pattern(weights: np.ndarray, tx_pos: np.ndarray, wavelength_m: float, a
 def mainlobe(weights: np.ndarray, tx_pos: np.ndarray, wavelength_m: float,
              beam_azimuth_deg: float | None = None) -> tuple[float, float]:
     """Azimuth interval (deg) between the first nulls around the beam's peak (or ``beam_azimuth_deg``)."""
-    az = np.arange(-90.0, 90.0001, 0.1)
-    g = beam_pattern(weights, tx_pos, wavelength_m, az)
+    return _mainlobe_of(beam_pattern(weights, tx_pos, wavelength_m, _PATTERN_AZ), beam_azimuth_deg)
+
+
+_PATTERN_AZ = np.arange(-90.0, 90.0001, 0.1)  # deg, the grid on which beam patterns are evaluated
+
+
+def _mainlobe_of(g: np.ndarray, beam_azimuth_deg: float | None) -> tuple[float, float]:
+    """:func:`mainlobe` from the pattern ``g`` on ``_PATTERN_AZ``."""
+    az = _PATTERN_AZ
     if beam_azimuth_deg is None:  # of equal grating lobes the one nearest boresight
         top = np.flatnonzero(g >= g.max() * (1 - 1e-9))
         i = int(top[np.argmin(np.abs(az[top]))])
@@ -215,8 +222,9 @@ def _beams(cell: xr.Dataset, params: HydraParams, elements: Elements) -> list[_B
             continue
         f0 = float(f0s[c] if f0s.size > 1 else f0s[0])
         lam = C / centre_frequency_hz(f0, s, t_adc, n_s, fs)
-        ml = mainlobe(w_all[c], elements.tx_pos, lam, None if beam_az is None else float(beam_az[c]))
-        peak = float(beam_pattern(w_all[c], elements.tx_pos, lam, np.arange(-90.0, 90.01, 0.1)).max())
+        g = beam_pattern(w_all[c], elements.tx_pos, lam, _PATTERN_AZ)
+        ml = _mainlobe_of(g, None if beam_az is None else float(beam_az[c]))
+        peak = float(g.max())
         beams.append(_Beam(c, w_all[c], Chirp(f0, s, fs, t_adc, n_s), lam, ml, peak))
     if not beams:
         raise ValueError(f"no transmitting configuration among tx_configs {configs!r} (all weights zero)")
@@ -243,9 +251,11 @@ def _detect(power: np.ndarray, valid: np.ndarray, params: HydraParams, wrap: boo
     strong = valid & (power >= top * 10 ** (params.power_floor_db / 10))
     mask = threshold_mask(np.where(strong, tcr, np.nan), params.cfar_threshold)
     az = grid.azimuth_deg[cols]
-    xy = grid.xy()[:, cols]
-    dets = [_Det(xy[i, j], t, float(az[j]), float(grid.range_m[i]), float(power[i, j]))
-            for i, j, t in peaks(tcr, mask, wrap=wrap)]
+    dets = []
+    for i, j, t in peaks(tcr, mask, wrap=wrap):  # pixel centres of the peaks only (as PolarGrid.xy)
+        r, a = float(grid.range_m[i]), float(az[j])
+        xy = np.array([r * np.cos(np.deg2rad(a)), r * np.sin(np.deg2rad(a))])
+        dets.append(_Det(xy, t, a, r, float(power[i, j])))
     return tcr, dets
 
 
@@ -358,10 +368,14 @@ def _stage_single(ys, beams, elements, grid, cols, params):
     xy = grid.xy()[:, cols]
     valid = np.ones(xy.shape[:-1], bool)
     tcrs, dets = [], []
+    sigmas = {}
+    for chirp in dict.fromkeys(b.chirp for b in beams):  # the beams of one chirp in one multi-beam call
+        group = [b for b in beams if b.chirp == chirp]
+        maps = single_bounce_beams(np.stack([ys[b.config] for b in group]), np.stack([b.weights for b in group]),
+                                   elements, chirp, xy, method=params.method, upsample=params.upsample)
+        sigmas.update({b.config: m for b, m in zip(group, maps)})
     for b in beams:
-        sigma = single_bounce(ys[b.config], b.weights, elements, b.chirp, xy, method=params.method,
-                              upsample=params.upsample)
-        power = np.abs(sigma) ** 2
+        power = np.abs(sigmas[b.config]) ** 2
         tcr, d = _detect(power, valid, params, params.fov_deg >= 180, grid, cols)
         tcrs.append((tcr, power))
         dets += _ghost_zero(d, params.ghost_azimuth_tol_deg)

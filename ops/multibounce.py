@@ -62,6 +62,7 @@ Method = Literal["fast", "exact"]
 METHODS: tuple[str, ...] = ("fast", "exact")
 _OFF = 2  # table offset: the cubic taps of bin i are table[i - 1 + _OFF .. i + 2 + _OFF]
 _BLOCK = 256  # pixels per parallel job in the fast kernels
+_BLOCK_B = 64  # pixels per job of the multi-beam single-bounce kernel (its per-beam phasors stay in L2)
 _EXACT_BLOCK = 16
 
 
@@ -209,32 +210,6 @@ def _cis(x):
     return (-q * s if odd else even * c), (q * c if odd else even * s)
 
 
-@nb.njit(inline="always", fastmath=True)
-def _keys(tre, tim, row, m):
-    """Keys cubic (a = -0.5) interpolation of table row ``row`` at fractional bin ``m >= 0``."""
-    i = np.int32(m)  # int32: vectorises on AVX2 (no packed float64 -> int64 conversion there)
-    f = m - i
-    f2 = f * f
-    f3 = f2 * f
-    c0 = 0.5 * (-f3 + 2.0 * f2 - f)
-    c1 = 0.5 * (3.0 * f3 - 5.0 * f2 + 2.0)
-    c2 = 0.5 * (-3.0 * f3 + 4.0 * f2 + f)
-    c3 = 0.5 * (f3 - f2)
-    k = i - 1 + _OFF
-    re = c0 * tre[row, k] + c1 * tre[row, k + 1] + c2 * tre[row, k + 2] + c3 * tre[row, k + 3]
-    im = c0 * tim[row, k] + c1 * tim[row, k + 1] + c2 * tim[row, k + 2] + c3 * tim[row, k + 3]
-    return re, im
-
-
-@nb.njit(inline="always", fastmath=True)
-def _lin(tre, tim, row, m):
-    """Linear interpolation (for the small first-order coupling tables, whose error is scaled by ~1e-3)."""
-    i = np.int32(m)
-    f = m - i
-    k = i + _OFF
-    return (tre[row, k] + f * (tre[row, k + 1] - tre[row, k]), tim[row, k] + f * (tim[row, k + 1] - tim[row, k]))
-
-
 # The fast kernels work on blocks of _BLOCK pixels and loop over the pixels innermost.  Every
 # (pixel, look-up) is split in two passes: pass 1 (distances, bin index, Keys weights, carrier
 # phasors) is branch- and integer-free except for an int32 conversion, so LLVM vectorises it on AVX2;
@@ -244,7 +219,7 @@ def _lin(tre, tim, row, m):
 
 
 @nb.njit(inline="always", fastmath=True)
-def _weights(m, inv_w, idx, w0, w1, w2, w3, fl, j):
+def _weights(m, inv_w, idx, w0, w1, w2, w3, j):
     """Pass 1 of a Keys look-up at fractional bin ``m``: bin, fraction and the four (scaled) tap weights."""
     i = np.int32(m)  # int32: AVX2 has no packed float64 -> int64 conversion
     f = m - i
@@ -254,19 +229,16 @@ def _weights(m, inv_w, idx, w0, w1, w2, w3, fl, j):
     w1[j] = 0.5 * (3.0 * f3 - 5.0 * f2 + 2.0) * inv_w
     w2[j] = 0.5 * (-3.0 * f3 + 4.0 * f2 + f) * inv_w
     w3[j] = 0.5 * (f3 - f2) * inv_w
-    fl[j] = f
     idx[j] = i
 
 
 @nb.njit(inline="always", fastmath=True)
-def _gather(r0, i0, r1, i1, idx, w0, w1, w2, w3, fl, j):
-    """Pass 2 of a look-up: the Keys value of table ``(r0, i0)`` and the linear value of the first-order
-    coupling table ``(r1, i1)`` at the bin and weights pass 1 (:func:`_weights`) stored for pixel ``j``."""
+def _gather(r0, i0, idx, w0, w1, w2, w3, j):
+    """Pass 2 of a look-up: the Keys value of table ``(r0, i0)`` at the bin and weights that pass 1
+    (:func:`_weights`) stored for pixel ``j``."""
     q = idx[j] - 1 + _OFF
-    v0r = w0[j] * r0[q] + w1[j] * r0[q + 1] + w2[j] * r0[q + 2] + w3[j] * r0[q + 3]
-    v0i = w0[j] * i0[q] + w1[j] * i0[q + 1] + w2[j] * i0[q + 2] + w3[j] * i0[q + 3]
-    f = fl[j]
-    return v0r, v0i, r1[q + 1] + f * (r1[q + 2] - r1[q + 1]), i1[q + 1] + f * (i1[q + 2] - i1[q + 1])
+    return (w0[j] * r0[q] + w1[j] * r0[q + 1] + w2[j] * r0[q + 2] + w3[j] * r0[q + 3],
+            w0[j] * i0[q] + w1[j] * i0[q + 1] + w2[j] * i0[q + 2] + w3[j] * i0[q + 3])
 
 
 @nb.njit(parallel=True, fastmath=True, cache=True)
@@ -296,7 +268,6 @@ def _single_fast(tre, tim, kappa, px, py, tx, cwre, cwim, rx, fr, sq, inv_w, out
         w1 = np.empty(_BLOCK)
         w2 = np.empty(_BLOCK)
         w3 = np.empty(_BLOCK)
-        fl = np.empty(_BLOCK)
         for j in range(n):
             dbar[j] = math.sqrt(xs[j] ** 2 + ys[j] ** 2)
         for t in range(n_t):
@@ -319,7 +290,7 @@ def _single_fast(tre, tim, kappa, px, py, tx, cwre, cwim, rx, fr, sq, inv_w, out
             ti = tim[r]
             for t in range(n_t):
                 for j in range(n):
-                    _weights(mt[t, j] + mr[j], 1.0, idx, w0, w1, w2, w3, fl, j)
+                    _weights(mt[t, j] + mr[j], 1.0, idx, w0, w1, w2, w3, j)
                 for j in range(n):
                     q = idx[j] - 1 + _OFF
                     vr = w0[j] * tr[q] + w1[j] * tr[q + 1] + w2[j] * tr[q + 2] + w3[j] * tr[q + 3]
@@ -334,7 +305,86 @@ def _single_fast(tre, tim, kappa, px, py, tx, cwre, cwim, rx, fr, sq, inv_w, out
 
 
 @nb.njit(parallel=True, fastmath=True, cache=True)
-def _double_fast(t0r, t0i, t1r, t1i, kappa, px, py, anc, abar, rx, fr, sq, sc2, inv_w, keep, out_c, out_abs):
+def _single_fast_beams(tre, tim, kappa, px, py, tx, cwre, cwim, rx, fr, sq, inv_w, out):
+    """Eq. (4) for B beams of one chirp at once: ``tre/tim`` (B, R, K), ``cwre/cwim`` (B, T), ``out`` (B, P).
+
+    The geometry (element distances, carrier phasors, Keys weights) is the same for every beam,
+    so pass 1 runs once per block and only the table gathers run per beam.
+    """
+    n_b = tre.shape[0]
+    n_p = px.size
+    n_t = tx.shape[0]
+    n_r = rx.shape[0]
+    n_blk = (n_p + _BLOCK_B - 1) // _BLOCK_B
+    for blk in nb.prange(n_blk):
+        p0 = blk * _BLOCK_B
+        n = min(n_p, p0 + _BLOCK_B) - p0
+        xs = px[p0:p0 + n]
+        ys = py[p0:p0 + n]
+        dbar = np.empty(_BLOCK_B)
+        mt = np.empty((n_t, _BLOCK_B))
+        ptr = np.empty((n_t, _BLOCK_B))
+        pti = np.empty((n_t, _BLOCK_B))
+        atr = np.empty((n_b, n_t, _BLOCK_B))
+        ati = np.empty((n_b, n_t, _BLOCK_B))
+        mr = np.empty(_BLOCK_B)
+        crr = np.empty(_BLOCK_B)
+        cri = np.empty(_BLOCK_B)
+        totr = np.zeros((n_b, _BLOCK_B))
+        toti = np.zeros((n_b, _BLOCK_B))
+        accr = np.empty(_BLOCK_B)
+        acci = np.empty(_BLOCK_B)
+        idx = np.empty((n_t, _BLOCK_B), np.int32)
+        w0 = np.empty((n_t, _BLOCK_B))
+        w1 = np.empty((n_t, _BLOCK_B))
+        w2 = np.empty((n_t, _BLOCK_B))
+        w3 = np.empty((n_t, _BLOCK_B))
+        for j in range(n):
+            dbar[j] = math.sqrt(xs[j] ** 2 + ys[j] ** 2)
+        for t in range(n_t):
+            for j in range(n):
+                d = math.sqrt((xs[j] - tx[t, 0]) ** 2 + (ys[j] - tx[t, 1]) ** 2)
+                u = d - dbar[j]
+                mt[t, j] = kappa * d
+                ptr[t, j], pti[t, j] = _cis(-fr * d + sq * (2.0 * dbar[j] * dbar[j] + 4.0 * dbar[j] * u + u * u))
+            for b in range(n_b):
+                for j in range(n):
+                    atr[b, t, j] = cwre[b, t] * ptr[t, j] - cwim[b, t] * pti[t, j]
+                    ati[b, t, j] = cwre[b, t] * pti[t, j] + cwim[b, t] * ptr[t, j]
+        for r in range(n_r):
+            for j in range(n):
+                d = math.sqrt((xs[j] - rx[r, 0]) ** 2 + (ys[j] - rx[r, 1]) ** 2)
+                u = d - dbar[j]
+                mr[j] = kappa * d
+                crr[j], cri[j] = _cis(-fr * d + sq * (2.0 * dbar[j] * dbar[j] + 4.0 * dbar[j] * u + u * u))
+            for t in range(n_t):
+                for j in range(n):
+                    _weights(mt[t, j] + mr[j], 1.0, idx[t], w0[t], w1[t], w2[t], w3[t], j)
+            for b in range(n_b):
+                tr = tre[b, r]
+                ti = tim[b, r]
+                for j in range(n):
+                    accr[j] = 0.0
+                    acci[j] = 0.0
+                for t in range(n_t):
+                    it, a0, a1, a2, a3 = idx[t], w0[t], w1[t], w2[t], w3[t]
+                    br, bi = atr[b, t], ati[b, t]
+                    for j in range(n):
+                        q = it[j] - 1 + _OFF
+                        vr = a0[j] * tr[q] + a1[j] * tr[q + 1] + a2[j] * tr[q + 2] + a3[j] * tr[q + 3]
+                        vi = a0[j] * ti[q] + a1[j] * ti[q + 1] + a2[j] * ti[q + 2] + a3[j] * ti[q + 3]
+                        accr[j] += vr * br[j] - vi * bi[j]
+                        acci[j] += vr * bi[j] + vi * br[j]
+                for j in range(n):
+                    totr[b, j] += accr[j] * crr[j] - acci[j] * cri[j]
+                    toti[b, j] += accr[j] * cri[j] + acci[j] * crr[j]
+        for b in range(n_b):
+            for j in range(n):
+                out[b, p0 + j] = complex(totr[b, j] * inv_w, toti[b, j] * inv_w)
+
+
+@nb.njit(parallel=True, fastmath=True, cache=True)
+def _double_fast(t0r, t0i, kappa, px, py, anc, abar, rx, fr, sq, sc2, inv_w, keep, out_c, out_abs):
     n_p = px.size
     n_k = anc.shape[0]
     n_r = rx.shape[0]
@@ -359,8 +409,6 @@ def _double_fast(t0r, t0i, t1r, t1i, kappa, px, py, anc, abar, rx, fr, sq, sc2, 
         w1 = np.empty(_BLOCK)
         w2 = np.empty(_BLOCK)
         w3 = np.empty(_BLOCK)
-        fl = np.empty(_BLOCK)
-        bbs = np.empty(_BLOCK)
         wrs = np.empty(_BLOCK)
         wis = np.empty(_BLOCK)
         for j in range(n):
@@ -382,20 +430,14 @@ def _double_fast(t0r, t0i, t1r, t1i, kappa, px, py, anc, abar, rx, fr, sq, sc2, 
                 row = k * n_r + r
                 r0 = t0r[row]
                 i0 = t0i[row]
-                r1 = t1r[row]
-                i1 = t1i[row]
                 for j in range(n):  # pass 1: vectorised
-                    bb = bk[j] + crd[r, j]
-                    _weights(kappa * bb, 1.0, idx, w0, w1, w2, w3, fl, j)
-                    bbs[j] = bb
+                    _weights(kappa * (bk[j] + crd[r, j]), 1.0, idx, w0, w1, w2, w3, j)
                     xe = gk[j] * eps[r, j]
                     er = 1.0 - 0.5 * xe * xe
                     wrs[j] = crr[r, j] * er - cri[r, j] * xe
                     wis[j] = crr[r, j] * xe + cri[r, j] * er
                 for j in range(n):  # pass 2: gathers
-                    v0r, v0i, v1r, v1i = _gather(r0, i0, r1, i1, idx, w0, w1, w2, w3, fl, j)
-                    vr = v0r + bbs[j] * v1r
-                    vi = v0i + bbs[j] * v1i
+                    vr, vi = _gather(r0, i0, idx, w0, w1, w2, w3, j)
                     accr[j] += vr * wrs[j] - vi * wis[j]
                     acci[j] += vr * wis[j] + vi * wrs[j]
             for j in range(n):
@@ -414,7 +456,7 @@ def _double_fast(t0r, t0i, t1r, t1i, kappa, px, py, anc, abar, rx, fr, sq, sc2, 
 
 
 @nb.njit(parallel=True, fastmath=True, cache=True)
-def _triple_fast(t0r, t0i, t1r, t1i, kappa, px, py, upos, ia, ib, ebar, fr, sq, sc2, inv_w, keep, out_c, out_abs):
+def _triple_fast(t0r, t0i, kappa, px, py, upos, ia, ib, ebar, fr, sq, sc2, inv_w, keep, out_c, out_abs):
     """``upos`` (U, 2): the distinct anchors; pair ``k`` is ``(upos[ia[k]], upos[ib[k]])``.
 
     The anchor-pixel distances are computed once per distinct anchor (12 instead of 72 square
@@ -436,8 +478,6 @@ def _triple_fast(t0r, t0i, t1r, t1i, kappa, px, py, upos, ia, ib, ebar, fr, sq, 
         w1 = np.empty(_BLOCK)
         w2 = np.empty(_BLOCK)
         w3 = np.empty(_BLOCK)
-        fl = np.empty(_BLOCK)
-        bb = np.empty(_BLOCK)
         cr = np.empty(_BLOCK)
         ci = np.empty(_BLOCK)
         for u in range(n_u):
@@ -450,17 +490,12 @@ def _triple_fast(t0r, t0i, t1r, t1i, kappa, px, py, upos, ia, ib, ebar, fr, sq, 
             fk = fr - sc2 * ebar[k]
             for j in range(n):  # pass 1: vectorised
                 b = da[j] + db[j]
-                _weights(kappa * b, inv_w, idx, w0, w1, w2, w3, fl, j)
-                bb[j] = b * inv_w
+                _weights(kappa * b, inv_w, idx, w0, w1, w2, w3, j)
                 cr[j], ci[j] = _cis(-fk * b + sq * b * b)
             r0 = t0r[k]
             i0 = t0i[k]
-            r1 = t1r[k]
-            i1 = t1i[k]
             for j in range(n):  # pass 2: gathers
-                v0r, v0i, v1r, v1i = _gather(r0, i0, r1, i1, idx, w0, w1, w2, w3, fl, j)
-                vr = v0r + bb[j] * v1r
-                vi = v0i + bb[j] * v1i
+                vr, vi = _gather(r0, i0, idx, w0, w1, w2, w3, j)
                 zr = vr * cr[j] - vi * ci[j]
                 zi = vr * ci[j] + vi * cr[j]
                 cr[j] = zr
@@ -600,6 +635,22 @@ def _centre(spec, kk, phr, phi, tre, tim):
             tim[i, j] = v.real * phi[j] + v.imag * phr[j]
 
 
+def _folded_tables(z0: np.ndarray, z1: np.ndarray, n_fft: int, kappa: float,
+                   max_bin: float) -> tuple[np.ndarray, np.ndarray]:
+    """One table ``P0(k) + (k / kappa) P1(k)`` for a profile plus a first-order coupling profile.
+
+    The multi-bounce kernels need ``P0(m) + B P1(m)`` at the fractional bin ``m = kappa B`` of the
+    variable path length ``B``.  Because ``B = m / kappa`` exactly, the coupling can be folded into
+    the table at the integer bins before the look-up: the Keys interpolation of the folded table
+    differs from ``Keys(P0)(m) + B Lin(P1)(m)`` only by the interpolation error of the coupling
+    profile, itself ~1e-3 of ``P0`` (a few 1e-7 of the peak), and it halves the table reads.
+    """
+    t0r, t0i = _tables(z0, n_fft, max_bin)
+    t1r, t1i = _tables(z1, n_fft, max_bin)
+    b = (np.arange(t0r.shape[-1], dtype=np.float32) - np.float32(_OFF)) / np.float32(kappa)
+    return t0r + b * t1r, t0i + b * t1i
+
+
 @nb.njit(cache=True, fastmath=True)
 def _psi_fast(lengths, a1, a2, dn, n_w):
     """``exp(-j 2 pi (a1 L - a2 L^2 + n dn L))`` for every length (flat) and n < n_w (polynomial sincos)."""
@@ -705,6 +756,57 @@ def single_bounce(y: np.ndarray, tx_weights: np.ndarray, elements: Elements, chi
     return out.reshape(shape)
 
 
+def single_bounce_beams(ys: np.ndarray, tx_weights: np.ndarray, elements: Elements, chirp: Chirp,
+                        points: np.ndarray, *, method: Method = "fast", upsample: int = 8) -> np.ndarray:
+    """Eq. (4) for several TX configurations (beams) of one chirp at once.
+
+    Parameters
+    ----------
+    ys : ndarray (beam, rx, sample), complex
+        IF vectors, one per beam.
+    tx_weights : ndarray (beam, tx), complex
+        Each beam's TX weights.
+    elements, chirp, points, method, upsample
+        As :func:`single_bounce`.
+
+    Returns
+    -------
+    ndarray (beam, ...), complex128
+        ``single_bounce(ys[b], tx_weights[b], ...)`` for every beam ``b``.
+
+    Notes
+    -----
+    The fast kernel computes the geometry (element distances, carrier
+    phasors and interpolation weights, which depend on the pixel and the
+    elements only) once for all beams and runs only the table look-ups per
+    beam; its result is bit-equal to :func:`single_bounce` beam by beam.
+    TX elements inactive in some beams simply carry a zero weight there.
+    """
+    ys = np.asarray(ys, complex)
+    w = np.asarray(tx_weights, complex)
+    if ys.ndim != 3 or w.ndim != 2 or len(ys) != len(w):
+        raise ValueError(f"ys has shape {ys.shape!r} and tx_weights {w.shape!r}; expected (beam, rx, sample) "
+                         "and (beam, tx) with the same number of beams")
+    if method == "exact" or len(ys) == 1:
+        return np.stack([single_bounce(ys[b], w[b], elements, chirp, points, method=method, upsample=upsample)
+                         for b in range(len(ys))])
+    for b in range(len(ys)):
+        _check(ys[b], w[b], elements, chirp, method)
+        _active(w[b], elements)
+    act = np.any(np.abs(w) > 0, axis=0)
+    tx_act = np.asarray(elements.tx_pos, float)[act]
+    px, py, shape = _points(points)
+    n_fft, kappa, fr, sq, _ = _constants(chirp, upsample)
+    e, pm = _radius(elements.tx_pos, elements.rx_pos), _radius(np.stack([px, py], -1))
+    tre, tim = _tables(ys.reshape(-1, ys.shape[-1]), n_fft, kappa * 2 * (e + pm))
+    tre, tim = tre.reshape(len(ys), ys.shape[1], -1), tim.reshape(len(ys), ys.shape[1], -1)
+    cw = np.conj(w[:, act])
+    out = np.empty((len(ys), px.size), np.complex128)
+    _single_fast_beams(tre, tim, kappa, px, py, tx_act, np.ascontiguousarray(cw.real), np.ascontiguousarray(cw.imag),
+                       np.asarray(elements.rx_pos, float), fr, sq, 1.0 / chirp.n_sample, out)
+    return out.reshape(len(ys), *shape)
+
+
 def _anchor_prefilter(w_act: np.ndarray, tx_act: np.ndarray, anchors: np.ndarray, chirp: Chirp):
     """Per TX-side anchor: ``U[k, t, n] = conj(w_t) psi(|tx_t - a_k|)``, offsets ``delta`` and mean length."""
     a_t = _dist(tx_act[None, :, :], anchors[:, None, :])  # (K, T)
@@ -755,11 +857,10 @@ def double_bounce(y: np.ndarray, tx_weights: np.ndarray, elements: Elements, chi
     g1 = (u * (2j * np.pi * sc2 * delta)[:, :, None]).sum(axis=1)
     pm, am, e = _radius(np.stack([px, py], -1)), _radius(anchors), _radius(elements.rx_pos)
     reach = kappa * (2 * pm + am + e)  # looked up at |a - p'| + |p' - rx|
-    t0r, t0i = _tables(g0[:, None, :] * y[None], n_fft, reach)
-    t1r, t1i = _tables(g1[:, None, :] * y[None], n_fft, reach)
+    t0r, t0i = _folded_tables(g0[:, None, :] * y[None], g1[:, None, :] * y[None], n_fft, kappa, reach)
     out_c = np.empty((n_k, px.size) if not average else (0, 0), np.complex128)
     out_abs = np.empty(px.size)
-    _double_fast(t0r, t0i, t1r, t1i, kappa, px, py, anchors, abar, np.asarray(elements.rx_pos, float),
+    _double_fast(t0r, t0i, kappa, px, py, anchors, abar, np.asarray(elements.rx_pos, float),
                  fr, sq, sc2, 1.0 / chirp.n_sample, not average, out_c, out_abs)
     return out_abs.reshape(shape) if average else out_c.reshape(n_k, *shape)
 
@@ -854,12 +955,11 @@ def triple_bounce(y: np.ndarray, tx_weights: np.ndarray, elements: Elements, chi
                            2 * np.pi * sc2)
     ebar = abar + dbar
     reach = kappa * 2 * (_radius(np.stack([px, py], -1)) + _radius(pa, pb))  # at |a - p''| + |p'' - b|
-    t0r, t0i = _tables(z0, n_fft, reach)
-    t1r, t1i = _tables(z1, n_fft, reach)
+    t0r, t0i = _folded_tables(z0, z1, n_fft, kappa, reach)
     out_c = np.empty((n_k, px.size) if not average else (0, 0), np.complex128)
     out_abs = np.empty(px.size)
     upos, inv = np.unique(np.concatenate([pa, pb]), axis=0, return_inverse=True)
     inv = inv.reshape(-1).astype(np.int64)
-    _triple_fast(t0r, t0i, t1r, t1i, kappa, px, py, np.ascontiguousarray(upos), inv[:n_k].copy(), inv[n_k:].copy(),
+    _triple_fast(t0r, t0i, kappa, px, py, np.ascontiguousarray(upos), inv[:n_k].copy(), inv[n_k:].copy(),
                  ebar, fr, sq, sc2, 1.0 / chirp.n_sample, not average, out_c, out_abs)
     return out_abs.reshape(shape) if average else out_c.reshape(n_k, *shape)

@@ -14,6 +14,7 @@ from radarflow.ops.multibounce import (
     matched_filter_numpy,
     path_lengths,
     single_bounce,
+    single_bounce_beams,
     triple_bounce,
 )
 from radarflow.schemas.conventions import element_table, fmcw_model
@@ -77,6 +78,25 @@ def test_fast_matches_exact_within_1e3_of_peak(steer):
     each = triple_bounce(y, w[0], EL, CHIRP, full, pairs)
     np.testing.assert_allclose(avg, np.abs(each).mean(0), rtol=1e-12)
     assert avg.shape == full.shape[:2]
+
+
+def test_multi_beam_single_bounce_equals_beam_by_beam():
+    w = beam_weights(TAB.tx_pos, [-30.0, 0.0, 25.0])
+    w[2, 4] = 0  # one element silent in one beam only
+    ys = if_signal([C1, C2, C3], w, TAB.tx_pos, TAB.rx_pos)
+    half = PolarGrid.regular(0.3, 8.0, 0.18, -90, 90, 3).xy()
+    got = single_bounce_beams(ys, w, EL, CHIRP, half)
+    assert got.shape == (3, *half.shape[:2])
+    for b in range(3):
+        one = single_bounce(ys[b], w[b], EL, CHIRP, half)
+        assert _rel(got[b], one) < 1e-12
+        assert _rel(got[b], single_bounce(ys[b], w[b], EL, CHIRP, half, method="exact")) < 1e-3
+    ex = single_bounce_beams(ys[:2], w[:2], EL, CHIRP, half[::3, ::3], method="exact")
+    np.testing.assert_allclose(ex[1], single_bounce(ys[1], w[1], EL, CHIRP, half[::3, ::3], method="exact"))
+    with pytest.raises(ValueError, match="same number of beams"):
+        single_bounce_beams(ys, w[:2], EL, CHIRP, half)
+    with pytest.raises(ValueError, match="all zero"):
+        single_bounce_beams(ys[:2], np.stack([w[0], 0 * w[1]]), EL, CHIRP, half)
 
 
 def _peak(m, xy, keep):
