@@ -36,7 +36,11 @@ Two implementations of every estimator:
   legs; its coupling is handled to first order in the element offsets (and
   second order for the receive array of the double bounce), which leaves
   phase errors below 1e-4 rad for paths of up to 50 m and apertures of
-  10 cm at 100 MHz/us.  Fast and exact agree to about 2e-4 of the map peak.
+  10 cm at 100 MHz/us.  The first-order coupling is a second profile ``P1``
+  needed at the same fractional bin ``m = kappa B`` as the main one, times the
+  path length ``B = m / kappa``; it is folded into the main table at the
+  integer bins (:func:`_folded_tables`), so each look-up reads one table.
+  Fast and exact agree to about 2e-4 of the map peak.
 
 Notes
 -----
@@ -233,16 +237,18 @@ def _weights(m, inv_w, idx, w0, w1, w2, w3, j):
 
 
 @nb.njit(inline="always", fastmath=True)
-def _gather(r0, i0, idx, w0, w1, w2, w3, j):
-    """Pass 2 of a look-up: the Keys value of table ``(r0, i0)`` at the bin and weights that pass 1
-    (:func:`_weights`) stored for pixel ``j``."""
-    q = idx[j] - 1 + _OFF
-    return (w0[j] * r0[q] + w1[j] * r0[q + 1] + w2[j] * r0[q + 2] + w3[j] * r0[q + 3],
-            w0[j] * i0[q] + w1[j] * i0[q + 1] + w2[j] * i0[q + 2] + w3[j] * i0[q + 3])
+def _gather(tb, idx, w0, w1, w2, w3, j):
+    """Pass 2 of a look-up: the Keys value of the interleaved (re, im) table row ``tb`` at the bin and
+    weights that pass 1 (:func:`_weights`) stored for pixel ``j``."""
+    q = 2 * (idx[j] - 1 + _OFF)
+    return (w0[j] * tb[q] + w1[j] * tb[q + 2] + w2[j] * tb[q + 4] + w3[j] * tb[q + 6],
+            w0[j] * tb[q + 1] + w1[j] * tb[q + 3] + w2[j] * tb[q + 5] + w3[j] * tb[q + 7])
 
 
 @nb.njit(parallel=True, fastmath=True, cache=True)
-def _single_fast(tre, tim, kappa, px, py, tx, cwre, cwim, rx, fr, sq, inv_w, out):
+def _single_fast(tab, kappa, px, py, tx, cwre, cwim, rx, fr, sq, inv_w, out):
+    """Eq. (4) for one beam.  Kept next to :func:`_single_fast_beams` (which gives bit-equal maps)
+    because without the beam axis it keeps larger blocks and is about 5 % faster for one beam."""
     n_p = px.size
     n_t = tx.shape[0]
     n_r = rx.shape[0]
@@ -286,15 +292,12 @@ def _single_fast(tre, tim, kappa, px, py, tx, cwre, cwim, rx, fr, sq, inv_w, out
                 crr[j], cri[j] = _cis(-fr * d + sq * (2.0 * dbar[j] * dbar[j] + 4.0 * dbar[j] * u + u * u))
                 accr[j] = 0.0
                 acci[j] = 0.0
-            tr = tre[r]
-            ti = tim[r]
+            tb = tab[r]
             for t in range(n_t):
                 for j in range(n):
                     _weights(mt[t, j] + mr[j], 1.0, idx, w0, w1, w2, w3, j)
                 for j in range(n):
-                    q = idx[j] - 1 + _OFF
-                    vr = w0[j] * tr[q] + w1[j] * tr[q + 1] + w2[j] * tr[q + 2] + w3[j] * tr[q + 3]
-                    vi = w0[j] * ti[q] + w1[j] * ti[q + 1] + w2[j] * ti[q + 2] + w3[j] * ti[q + 3]
+                    vr, vi = _gather(tb, idx, w0, w1, w2, w3, j)
                     accr[j] += vr * atr[t, j] - vi * ati[t, j]
                     acci[j] += vr * ati[t, j] + vi * atr[t, j]
             for j in range(n):
@@ -305,13 +308,13 @@ def _single_fast(tre, tim, kappa, px, py, tx, cwre, cwim, rx, fr, sq, inv_w, out
 
 
 @nb.njit(parallel=True, fastmath=True, cache=True)
-def _single_fast_beams(tre, tim, kappa, px, py, tx, cwre, cwim, rx, fr, sq, inv_w, out):
-    """Eq. (4) for B beams of one chirp at once: ``tre/tim`` (B, R, K), ``cwre/cwim`` (B, T), ``out`` (B, P).
+def _single_fast_beams(tab, kappa, px, py, tx, cwre, cwim, rx, fr, sq, inv_w, out):
+    """Eq. (4) for B beams of one chirp at once: ``tab`` (B, R, 2K), ``cwre/cwim`` (B, T), ``out`` (B, P).
 
     The geometry (element distances, carrier phasors, Keys weights) is the same for every beam,
     so pass 1 runs once per block and only the table gathers run per beam.
     """
-    n_b = tre.shape[0]
+    n_b = tab.shape[0]
     n_p = px.size
     n_t = tx.shape[0]
     n_r = rx.shape[0]
@@ -361,8 +364,7 @@ def _single_fast_beams(tre, tim, kappa, px, py, tx, cwre, cwim, rx, fr, sq, inv_
                 for j in range(n):
                     _weights(mt[t, j] + mr[j], 1.0, idx[t], w0[t], w1[t], w2[t], w3[t], j)
             for b in range(n_b):
-                tr = tre[b, r]
-                ti = tim[b, r]
+                tb = tab[b, r]
                 for j in range(n):
                     accr[j] = 0.0
                     acci[j] = 0.0
@@ -370,9 +372,7 @@ def _single_fast_beams(tre, tim, kappa, px, py, tx, cwre, cwim, rx, fr, sq, inv_
                     it, a0, a1, a2, a3 = idx[t], w0[t], w1[t], w2[t], w3[t]
                     br, bi = atr[b, t], ati[b, t]
                     for j in range(n):
-                        q = it[j] - 1 + _OFF
-                        vr = a0[j] * tr[q] + a1[j] * tr[q + 1] + a2[j] * tr[q + 2] + a3[j] * tr[q + 3]
-                        vi = a0[j] * ti[q] + a1[j] * ti[q + 1] + a2[j] * ti[q + 2] + a3[j] * ti[q + 3]
+                        vr, vi = _gather(tb, it, a0, a1, a2, a3, j)
                         accr[j] += vr * br[j] - vi * bi[j]
                         acci[j] += vr * bi[j] + vi * br[j]
                 for j in range(n):
@@ -384,7 +384,7 @@ def _single_fast_beams(tre, tim, kappa, px, py, tx, cwre, cwim, rx, fr, sq, inv_
 
 
 @nb.njit(parallel=True, fastmath=True, cache=True)
-def _double_fast(t0r, t0i, kappa, px, py, anc, abar, rx, fr, sq, sc2, inv_w, keep, out_c, out_abs):
+def _double_fast(tab, kappa, px, py, anc, abar, rx, fr, sq, sc2, inv_w, keep, out_c, out_abs):
     n_p = px.size
     n_k = anc.shape[0]
     n_r = rx.shape[0]
@@ -428,8 +428,7 @@ def _double_fast(t0r, t0i, kappa, px, py, anc, abar, rx, fr, sq, sc2, inv_w, kee
                 acci[j] = 0.0
             for r in range(n_r):
                 row = k * n_r + r
-                r0 = t0r[row]
-                i0 = t0i[row]
+                tb = tab[row]
                 for j in range(n):  # pass 1: vectorised
                     _weights(kappa * (bk[j] + crd[r, j]), 1.0, idx, w0, w1, w2, w3, j)
                     xe = gk[j] * eps[r, j]
@@ -437,7 +436,7 @@ def _double_fast(t0r, t0i, kappa, px, py, anc, abar, rx, fr, sq, sc2, inv_w, kee
                     wrs[j] = crr[r, j] * er - cri[r, j] * xe
                     wis[j] = crr[r, j] * xe + cri[r, j] * er
                 for j in range(n):  # pass 2: gathers
-                    vr, vi = _gather(r0, i0, idx, w0, w1, w2, w3, j)
+                    vr, vi = _gather(tb, idx, w0, w1, w2, w3, j)
                     accr[j] += vr * wrs[j] - vi * wis[j]
                     acci[j] += vr * wis[j] + vi * wrs[j]
             for j in range(n):
@@ -456,7 +455,7 @@ def _double_fast(t0r, t0i, kappa, px, py, anc, abar, rx, fr, sq, sc2, inv_w, kee
 
 
 @nb.njit(parallel=True, fastmath=True, cache=True)
-def _triple_fast(t0r, t0i, kappa, px, py, upos, ia, ib, ebar, fr, sq, sc2, inv_w, keep, out_c, out_abs):
+def _triple_fast(tab, kappa, px, py, upos, ia, ib, ebar, fr, sq, sc2, inv_w, keep, out_c, out_abs):
     """``upos`` (U, 2): the distinct anchors; pair ``k`` is ``(upos[ia[k]], upos[ib[k]])``.
 
     The anchor-pixel distances are computed once per distinct anchor (12 instead of 72 square
@@ -492,10 +491,9 @@ def _triple_fast(t0r, t0i, kappa, px, py, upos, ia, ib, ebar, fr, sq, sc2, inv_w
                 b = da[j] + db[j]
                 _weights(kappa * b, inv_w, idx, w0, w1, w2, w3, j)
                 cr[j], ci[j] = _cis(-fk * b + sq * b * b)
-            r0 = t0r[k]
-            i0 = t0i[k]
+            tb = tab[k]
             for j in range(n):  # pass 2: gathers
-                vr, vi = _gather(r0, i0, idx, w0, w1, w2, w3, j)
+                vr, vi = _gather(tb, idx, w0, w1, w2, w3, j)
                 zr = vr * cr[j] - vi * ci[j]
                 zi = vr * ci[j] + vi * cr[j]
                 cr[j] = zr
@@ -609,34 +607,36 @@ def _constants(chirp: Chirp, upsample: int) -> tuple[int, float, float, float, f
     return n_fft, kappa, chirp.ref_freq_hz / C, s / (2 * C * C), s / (C * C)
 
 
-def _tables(z: np.ndarray, n_fft: int, max_bin: float) -> tuple[np.ndarray, np.ndarray]:
+def _tables(z: np.ndarray, n_fft: int, max_bin: float) -> np.ndarray:
     """Band-centred range profiles ``P(k) = e^{+j 2 pi n_c k / N} FFT_N(z)[k mod N]`` for k = -OFF...
 
-    The FFT runs in complex64 (the tables are float32 anyway; its round-off, ~1e-7 of the peak, is
-    far below the interpolation error) on one thread; the band-centring phasor and the float32
-    split are one numba pass.
+    Returned as float64 rows of interleaved (re, im) pairs, ``tab[i, 2 (k + OFF) + {0, 1}]``: a Keys
+    look-up then reads its 4 taps from one 64-byte stretch, and LLVM pairs the real and imaginary
+    loads and multiply-adds into 2-wide vector operations (measured 13-25 % faster for the
+    single-bounce kernel than separate float32 re and im tables).  The FFT runs in complex64 (its
+    round-off, ~1e-7 of the peak, is far below the interpolation error) on one thread; the
+    band-centring phasor is one numba pass.
     """
     w = z.shape[-1]
     spec = scipy.fft.fft(np.asarray(z, np.complex64).reshape(-1, w), n=n_fft, axis=-1, workers=1)
     k = np.arange(-_OFF, int(math.ceil(max_bin)) + 4)
     ph = np.exp(2j * np.pi * ((w - 1) / 2) * k / n_fft)
-    tre = np.empty((spec.shape[0], k.size), np.float32)
-    tim = np.empty_like(tre)
-    _centre(spec, k % n_fft, ph.real.copy(), ph.imag.copy(), tre, tim)
-    return tre, tim
+    tab = np.empty((spec.shape[0], 2 * k.size))
+    _centre(spec, k % n_fft, ph.real.copy(), ph.imag.copy(), tab)
+    return tab
 
 
 @nb.njit(cache=True, fastmath=True)
-def _centre(spec, kk, phr, phi, tre, tim):
+def _centre(spec, kk, phr, phi, tab):
     for i in range(spec.shape[0]):
         for j in range(kk.size):
             v = spec[i, kk[j]]
-            tre[i, j] = v.real * phr[j] - v.imag * phi[j]
-            tim[i, j] = v.real * phi[j] + v.imag * phr[j]
+            tab[i, 2 * j] = v.real * phr[j] - v.imag * phi[j]
+            tab[i, 2 * j + 1] = v.real * phi[j] + v.imag * phr[j]
 
 
 def _folded_tables(z0: np.ndarray, z1: np.ndarray, n_fft: int, kappa: float,
-                   max_bin: float) -> tuple[np.ndarray, np.ndarray]:
+                   max_bin: float) -> np.ndarray:
     """One table ``P0(k) + (k / kappa) P1(k)`` for a profile plus a first-order coupling profile.
 
     The multi-bounce kernels need ``P0(m) + B P1(m)`` at the fractional bin ``m = kappa B`` of the
@@ -645,10 +645,11 @@ def _folded_tables(z0: np.ndarray, z1: np.ndarray, n_fft: int, kappa: float,
     differs from ``Keys(P0)(m) + B Lin(P1)(m)`` only by the interpolation error of the coupling
     profile, itself ~1e-3 of ``P0`` (a few 1e-7 of the peak), and it halves the table reads.
     """
-    t0r, t0i = _tables(z0, n_fft, max_bin)
-    t1r, t1i = _tables(z1, n_fft, max_bin)
-    b = (np.arange(t0r.shape[-1], dtype=np.float32) - np.float32(_OFF)) / np.float32(kappa)
-    return t0r + b * t1r, t0i + b * t1i
+    t0 = _tables(z0, n_fft, max_bin)
+    t1 = _tables(z1, n_fft, max_bin)
+    b = (np.arange(t0.shape[-1]) // 2 - _OFF) / kappa  # the path length of each (re, im) entry's bin
+    t0 += b * t1
+    return t0
 
 
 @nb.njit(cache=True, fastmath=True)
@@ -748,10 +749,10 @@ def single_bounce(y: np.ndarray, tx_weights: np.ndarray, elements: Elements, chi
         return _exact_run(y, w_act, tx_act, elements, chirp, px, py, dummy, dummy, 0, 0, 1)[0].reshape(shape)
     n_fft, kappa, fr, sq, _ = _constants(chirp, upsample)
     e, pm = _radius(elements.tx_pos, elements.rx_pos), _radius(np.stack([px, py], -1))
-    tre, tim = _tables(y, n_fft, kappa * 2 * (e + pm))  # looked up at |p - tx| + |p - rx|
+    tab = _tables(y, n_fft, kappa * 2 * (e + pm))  # looked up at |p - tx| + |p - rx|
     out = np.empty(px.size, np.complex128)
     cw = np.conj(w_act)
-    _single_fast(tre, tim, kappa, px, py, tx_act, cw.real.copy(), cw.imag.copy(),
+    _single_fast(tab, kappa, px, py, tx_act, cw.real.copy(), cw.imag.copy(),
                  np.asarray(elements.rx_pos, float), fr, sq, 1.0 / chirp.n_sample, out)
     return out.reshape(shape)
 
@@ -798,11 +799,10 @@ def single_bounce_beams(ys: np.ndarray, tx_weights: np.ndarray, elements: Elemen
     px, py, shape = _points(points)
     n_fft, kappa, fr, sq, _ = _constants(chirp, upsample)
     e, pm = _radius(elements.tx_pos, elements.rx_pos), _radius(np.stack([px, py], -1))
-    tre, tim = _tables(ys.reshape(-1, ys.shape[-1]), n_fft, kappa * 2 * (e + pm))
-    tre, tim = tre.reshape(len(ys), ys.shape[1], -1), tim.reshape(len(ys), ys.shape[1], -1)
+    tab = _tables(ys.reshape(-1, ys.shape[-1]), n_fft, kappa * 2 * (e + pm)).reshape(len(ys), ys.shape[1], -1)
     cw = np.conj(w[:, act])
     out = np.empty((len(ys), px.size), np.complex128)
-    _single_fast_beams(tre, tim, kappa, px, py, tx_act, np.ascontiguousarray(cw.real), np.ascontiguousarray(cw.imag),
+    _single_fast_beams(tab, kappa, px, py, tx_act, np.ascontiguousarray(cw.real), np.ascontiguousarray(cw.imag),
                        np.asarray(elements.rx_pos, float), fr, sq, 1.0 / chirp.n_sample, out)
     return out.reshape(len(ys), *shape)
 
@@ -857,10 +857,10 @@ def double_bounce(y: np.ndarray, tx_weights: np.ndarray, elements: Elements, chi
     g1 = (u * (2j * np.pi * sc2 * delta)[:, :, None]).sum(axis=1)
     pm, am, e = _radius(np.stack([px, py], -1)), _radius(anchors), _radius(elements.rx_pos)
     reach = kappa * (2 * pm + am + e)  # looked up at |a - p'| + |p' - rx|
-    t0r, t0i = _folded_tables(g0[:, None, :] * y[None], g1[:, None, :] * y[None], n_fft, kappa, reach)
+    tab = _folded_tables(g0[:, None, :] * y[None], g1[:, None, :] * y[None], n_fft, kappa, reach)
     out_c = np.empty((n_k, px.size) if not average else (0, 0), np.complex128)
     out_abs = np.empty(px.size)
-    _double_fast(t0r, t0i, kappa, px, py, anchors, abar, np.asarray(elements.rx_pos, float),
+    _double_fast(tab, kappa, px, py, anchors, abar, np.asarray(elements.rx_pos, float),
                  fr, sq, sc2, 1.0 / chirp.n_sample, not average, out_c, out_abs)
     return out_abs.reshape(shape) if average else out_c.reshape(n_k, *shape)
 
@@ -921,8 +921,9 @@ def triple_bounce(y: np.ndarray, tx_weights: np.ndarray, elements: Elements, chi
     Notes
     -----
     Eq. (10).  The fast kernel folds both fixed legs, summed over every
-    (t, r), into one profile pair per anchor pair; the chirp-term coupling
-    ``S (E_tr - E_mean) b / c^2`` is kept to first order.
+    (t, r), into one profile per anchor pair; the chirp-term coupling
+    ``S (E_tr - E_mean) b / c^2`` is kept to first order (folded into that
+    profile, see :func:`_folded_tables`).
     """
     y = np.asarray(y, complex)
     w = np.asarray(tx_weights, complex)
@@ -955,11 +956,11 @@ def triple_bounce(y: np.ndarray, tx_weights: np.ndarray, elements: Elements, chi
                            2 * np.pi * sc2)
     ebar = abar + dbar
     reach = kappa * 2 * (_radius(np.stack([px, py], -1)) + _radius(pa, pb))  # at |a - p''| + |p'' - b|
-    t0r, t0i = _folded_tables(z0, z1, n_fft, kappa, reach)
+    tab = _folded_tables(z0, z1, n_fft, kappa, reach)
     out_c = np.empty((n_k, px.size) if not average else (0, 0), np.complex128)
     out_abs = np.empty(px.size)
     upos, inv = np.unique(np.concatenate([pa, pb]), axis=0, return_inverse=True)
     inv = inv.reshape(-1).astype(np.int64)
-    _triple_fast(t0r, t0i, kappa, px, py, np.ascontiguousarray(upos), inv[:n_k].copy(), inv[n_k:].copy(),
+    _triple_fast(tab, kappa, px, py, np.ascontiguousarray(upos), inv[:n_k].copy(), inv[n_k:].copy(),
                  ebar, fr, sq, sc2, 1.0 / chirp.n_sample, not average, out_c, out_abs)
     return out_abs.reshape(shape) if average else out_c.reshape(n_k, *shape)
