@@ -329,11 +329,15 @@ def tcr_map(power: np.ndarray, clutter: np.ndarray, *, scale: Scale = "linear") 
     return tcr
 
 
-def threshold_mask(tcr: np.ndarray, threshold: float = 0.5) -> np.ndarray:
-    """Cells with ``tcr >= threshold * max(tcr)`` (NaN never passes; nothing passes if max <= 0)."""
+def threshold_mask(tcr: np.ndarray, threshold: float = 0.5, *, top: float | None = None) -> np.ndarray:
+    """Cells with ``tcr >= threshold * max(tcr)`` (NaN never passes; nothing passes if max <= 0).
+
+    ``top`` replaces ``max(tcr)`` as the reference, e.g. the maximum over several maps.
+    """
     if not np.isfinite(tcr).any():
         return np.zeros(tcr.shape, bool)
-    top = np.nanmax(np.where(np.isinf(tcr) & (tcr < 0), np.nan, tcr))
+    if top is None:
+        top = np.nanmax(np.where(np.isinf(tcr) & (tcr < 0), np.nan, tcr))
     if not np.isfinite(top) or top <= 0:
         return np.zeros(tcr.shape, bool)
     with np.errstate(invalid="ignore"):

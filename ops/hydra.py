@@ -60,6 +60,16 @@ Interpretations and additions, written down:
   the noise floor) over the wanted peak, whose neighbourhood holds its own
   receive-array sidelobes.  ``power_floor_db=-300`` gives the paper's plain
   rule.
+* Threshold reference: sections 4.3.1-4.3.2 put the threshold at "0.5 x the
+  maximum TCR of all (single-, double-bounce) reflectivities" and 4.3.7 runs
+  each stage per beam, then takes the union.  Default
+  ``cfar_threshold_scope="beam"``: the maximum of the beam's own map.
+  ``"sweep"`` takes the maximum over all the stage's maps of the sweep.  On
+  ``reproduce hydra --quick`` the sweep reading was worse (median errors
+  single / double / triple 2.89 / 2.18 / 1.02 m against 2.67 / 1.16 / 0.70 m;
+  precision double 0.33 against 0.24, triple 0.08 both), because a beam that
+  sees a strong reflector then silences the weaker beams whose anchors reach
+  the target.
 * Window: the IF vectors are Hann-windowed by default (``window``): the
   range sidelobes of a rectangular window (-13 dB, decaying as 1/k) of the
   single-bounce returns, 30-40 dB above triple-bounce paths, otherwise
@@ -113,6 +123,7 @@ class HydraParams(pydantic.BaseModel, extra="forbid"):
     cfar_guard: int = 7
     cfar_threshold: float = pydantic.Field(0.5, gt=0, le=1)
     cfar_scale: Literal["linear", "db"] = "linear"
+    cfar_threshold_scope: Literal["beam", "sweep"] = "beam"
     power_floor_db: float = pydantic.Field(-6.0, le=0)
     max_order: int = pydantic.Field(3, ge=1, le=3)
     cap: int = pydantic.Field(6, ge=1)
@@ -243,20 +254,36 @@ def _grid(params: HydraParams) -> tuple[PolarGrid, np.ndarray]:
 # ----------------------------------------------------------------------------- detection helpers
 
 
-def _detect(power: np.ndarray, valid: np.ndarray, params: HydraParams, wrap: bool,
-            grid: PolarGrid, cols: np.ndarray) -> tuple[np.ndarray, list[_Det]]:
-    clutter = clutter_map(power, window=params.cfar_window, guard=params.cfar_guard, wrap=wrap, valid=valid)
-    tcr = tcr_map(np.where(valid, power, np.nan), clutter, scale=params.cfar_scale)
-    top = np.max(power[valid]) if valid.any() else 0.0
-    strong = valid & (power >= top * 10 ** (params.power_floor_db / 10))
-    mask = threshold_mask(np.where(strong, tcr, np.nan), params.cfar_threshold)
+def _detect(maps: list[tuple[np.ndarray, np.ndarray]], params: HydraParams, wrap: bool,
+            grid: PolarGrid, cols: np.ndarray) -> list[tuple[np.ndarray, list[_Det]]]:
+    """OS-CFAR of every beam's ``(power, valid)`` map of one stage: ``(tcr, detections)`` per map.
+
+    The threshold is ``cfar_threshold`` x the maximum eligible TCR of the map itself
+    (``cfar_threshold_scope="beam"``) or of all the stage's maps of the sweep (``"sweep"``).
+    """
+    tcrs, eligible = [], []
+    for power, valid in maps:
+        clutter = clutter_map(power, window=params.cfar_window, guard=params.cfar_guard, wrap=wrap, valid=valid)
+        tcr = tcr_map(np.where(valid, power, np.nan), clutter, scale=params.cfar_scale)
+        top = np.max(power[valid]) if valid.any() else 0.0
+        strong = valid & (power >= top * 10 ** (params.power_floor_db / 10))
+        tcrs.append(tcr)
+        eligible.append(np.where(strong, tcr, np.nan))
+    sweep_top = None
+    if params.cfar_threshold_scope == "sweep" and eligible:
+        tops = [np.nanmax(e) for e in eligible if np.isfinite(e).any()]
+        sweep_top = max(tops) if tops else None
     az = grid.azimuth_deg[cols]
-    dets = []
-    for i, j, t in peaks(tcr, mask, wrap=wrap):  # pixel centres of the peaks only (as PolarGrid.xy)
-        r, a = float(grid.range_m[i]), float(az[j])
-        xy = np.array([r * np.cos(np.deg2rad(a)), r * np.sin(np.deg2rad(a))])
-        dets.append(_Det(xy, t, a, r, float(power[i, j])))
-    return tcr, dets
+    out = []
+    for (power, _), tcr, elig in zip(maps, tcrs, eligible):
+        mask = threshold_mask(elig, params.cfar_threshold, top=sweep_top)
+        dets = []
+        for i, j, t in peaks(tcr, mask, wrap=wrap):  # pixel centres of the peaks only (as PolarGrid.xy)
+            r, a = float(grid.range_m[i]), float(az[j])
+            xy = np.array([r * np.cos(np.deg2rad(a)), r * np.sin(np.deg2rad(a))])
+            dets.append(_Det(xy, t, a, r, float(power[i, j])))
+        out.append((tcr, dets))
+    return out
 
 
 def _rx_sidelobe_filter(dets: list[_Det], rx_pos: np.ndarray, wavelength_m: float, factor: float) -> list[_Det]:
@@ -374,9 +401,9 @@ def _stage_single(ys, beams, elements, grid, cols, params):
         maps = single_bounce_beams(np.stack([ys[b.config] for b in group]), np.stack([b.weights for b in group]),
                                    elements, chirp, xy, method=params.method, upsample=params.upsample)
         sigmas.update({b.config: m for b, m in zip(group, maps)})
-    for b in beams:
-        power = np.abs(sigmas[b.config]) ** 2
-        tcr, d = _detect(power, valid, params, params.fov_deg >= 180, grid, cols)
+    powers = [np.abs(sigmas[b.config]) ** 2 for b in beams]
+    for power, (tcr, d) in zip(powers, _detect([(p, valid) for p in powers], params, params.fov_deg >= 180, grid,
+                                               cols)):
         tcrs.append((tcr, power))
         dets += _ghost_zero(d, params.ghost_azimuth_tol_deg)
     return tcrs, dets
@@ -385,7 +412,7 @@ def _stage_single(ys, beams, elements, grid, cols, params):
 def _stage_double(ym, beams, elements, grid, cols, params, s1):
     xy = grid.xy()[:, cols]
     az = grid.azimuth_deg[cols]
-    tcrs, dets = [], []
+    tcrs, dets, done = [], [], []
     far = _far_from(xy, [a.xy for a in s1], params.exclusion_radius_m)  # the same for every beam
     iso: dict[tuple, np.ndarray] = {}
     for b in beams:
@@ -406,7 +433,9 @@ def _stage_double(ym, beams, elements, grid, cols, params, s1):
                                 np.array([a.xy for a in anchors]), method=params.method,
                                 upsample=params.upsample, average=True)
             power[valid] = mag**2
-        tcr, d = _detect(np.nan_to_num(power), valid, params, params.fov_deg >= 180, grid, cols)
+        done.append((b, power, valid))
+    found = _detect([(np.nan_to_num(p), v) for _, p, v in done], params, params.fov_deg >= 180, grid, cols)
+    for (b, power, _), (tcr, d) in zip(done, found):
         tcrs.append((tcr, power))
         if params.rx_sidelobe_factor > 0:
             d = _rx_sidelobe_filter(d, elements.rx_pos, b.wavelength_m, params.rx_sidelobe_factor)
@@ -418,7 +447,7 @@ def _stage_triple(ym, beams, elements, grid, params, s1, s2):
     xy = grid.xy()
     cols = np.ones(len(grid.azimuth_deg), bool)
     rx_side = s2 + s1 if params.triple_rx_anchors == "s1+s2" else s2
-    tcrs, dets = [], []
+    tcrs, dets, done = [], [], []
     far = _far_from(xy, [a.xy for a in s1 + s2], params.exclusion_radius_m)  # the same for every beam
     iso: dict[tuple, np.ndarray] = {}
     for b in beams:
@@ -437,7 +466,8 @@ def _stage_triple(ym, beams, elements, grid, params, s1, s2):
             mag = triple_bounce(ym[b.config], b.weights, elements, b.chirp, xy[valid], np.array(pairs),
                                 method=params.method, upsample=params.upsample, average=True)
             power[valid] = mag**2
-        tcr, d = _detect(np.nan_to_num(power), valid, params, True, grid, cols)
+        done.append((power, valid))
+    for (power, _), (tcr, d) in zip(done, _detect([(np.nan_to_num(p), v) for p, v in done], params, True, grid, cols)):
         tcrs.append((tcr, power))
         dets += d
     return tcrs, dets

@@ -85,6 +85,9 @@ def test_os_cfar_dataset_and_threshold():
     assert out_db.tcr.attrs["units"] == "dB"
     assert np.argwhere(out_db.detected.values).tolist() == [[10, 10], [20, 40]]  # 16 dB >= 0.5 x 20 dB
     assert not threshold_mask(np.zeros((3, 3))).any()
+    t = np.array([[1.0, 2.0], [3.0, np.nan]])
+    assert threshold_mask(t, 0.5, top=8.0).tolist() == [[False, False], [False, False]]
+    assert threshold_mask(t, 0.5, top=4.0).tolist() == [[False, True], [True, False]]
 
 
 def test_errors_name_the_problem():

@@ -149,3 +149,23 @@ def test_precision_leaves_out_unscored_objects():
     strict = {r["variant"]: r["value"] for r in hydra_metrics(AlgorithmResult(dets, xr.Dataset()), truth[2:])
               if r["metric"] == "precision_0p3"}
     assert strict["double-bounce"] == 0.25  # without the truth of the reflectors every other detection is false
+
+
+def test_threshold_scope_beam_or_sweep():
+    from radarflow.ops.hydra import _detect, _grid
+
+    grid, cols = _grid(HydraParams())
+    rng = np.random.default_rng(0)
+    shape = (len(grid.range_m), int(cols.sum()))
+    strong, weak = rng.uniform(0.5, 1.0, shape), rng.uniform(0.5, 1.0, shape)
+    strong[40, 60] = 400.0  # TCR ~ 500
+    weak[80, 120] = 100.0  # TCR ~ 130: above half its own map's maximum, below half the sweep's
+    valid = np.ones(shape, bool)
+    found = {}
+    for scope in ("beam", "sweep"):
+        p = HydraParams(cfar_threshold_scope=scope)
+        found[scope] = [[(round(d.range_m, 2), d.azimuth_deg) for d in dets]
+                        for _, dets in _detect([(strong, valid), (weak, valid)], p, False, grid, cols)]
+    az = grid.azimuth_deg[cols]
+    assert found["beam"] == [[(round(grid.range_m[40], 2), az[60])], [(round(grid.range_m[80], 2), az[120])]]
+    assert found["sweep"] == [found["beam"][0], []]
