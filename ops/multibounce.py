@@ -246,73 +246,12 @@ def _gather(tb, idx, w0, w1, w2, w3, j):
 
 
 @nb.njit(parallel=True, fastmath=True, cache=True)
-def _single_fast(tab, kappa, px, py, tx, cwre, cwim, rx, fr, sq, inv_w, out):
-    """Eq. (4) for one beam.  Kept next to :func:`_single_fast_beams` (which gives bit-equal maps)
-    because without the beam axis it keeps larger blocks and is about 5 % faster for one beam."""
-    n_p = px.size
-    n_t = tx.shape[0]
-    n_r = rx.shape[0]
-    n_blk = (n_p + _BLOCK - 1) // _BLOCK
-    for blk in nb.prange(n_blk):
-        p0 = blk * _BLOCK
-        n = min(n_p, p0 + _BLOCK) - p0
-        xs = px[p0:p0 + n]
-        ys = py[p0:p0 + n]
-        dbar = np.empty(_BLOCK)
-        mt = np.empty((n_t, _BLOCK))
-        atr = np.empty((n_t, _BLOCK))
-        ati = np.empty((n_t, _BLOCK))
-        mr = np.empty(_BLOCK)
-        crr = np.empty(_BLOCK)
-        cri = np.empty(_BLOCK)
-        totr = np.zeros(_BLOCK)
-        toti = np.zeros(_BLOCK)
-        accr = np.empty(_BLOCK)
-        acci = np.empty(_BLOCK)
-        idx = np.empty(_BLOCK, np.int32)
-        w0 = np.empty(_BLOCK)
-        w1 = np.empty(_BLOCK)
-        w2 = np.empty(_BLOCK)
-        w3 = np.empty(_BLOCK)
-        for j in range(n):
-            dbar[j] = math.sqrt(xs[j] ** 2 + ys[j] ** 2)
-        for t in range(n_t):
-            for j in range(n):
-                d = math.sqrt((xs[j] - tx[t, 0]) ** 2 + (ys[j] - tx[t, 1]) ** 2)
-                u = d - dbar[j]
-                mt[t, j] = kappa * d
-                c, s = _cis(-fr * d + sq * (2.0 * dbar[j] * dbar[j] + 4.0 * dbar[j] * u + u * u))
-                atr[t, j] = cwre[t] * c - cwim[t] * s
-                ati[t, j] = cwre[t] * s + cwim[t] * c
-        for r in range(n_r):
-            for j in range(n):
-                d = math.sqrt((xs[j] - rx[r, 0]) ** 2 + (ys[j] - rx[r, 1]) ** 2)
-                u = d - dbar[j]
-                mr[j] = kappa * d
-                crr[j], cri[j] = _cis(-fr * d + sq * (2.0 * dbar[j] * dbar[j] + 4.0 * dbar[j] * u + u * u))
-                accr[j] = 0.0
-                acci[j] = 0.0
-            tb = tab[r]
-            for t in range(n_t):
-                for j in range(n):
-                    _weights(mt[t, j] + mr[j], 1.0, idx, w0, w1, w2, w3, j)
-                for j in range(n):
-                    vr, vi = _gather(tb, idx, w0, w1, w2, w3, j)
-                    accr[j] += vr * atr[t, j] - vi * ati[t, j]
-                    acci[j] += vr * ati[t, j] + vi * atr[t, j]
-            for j in range(n):
-                totr[j] += accr[j] * crr[j] - acci[j] * cri[j]
-                toti[j] += accr[j] * cri[j] + acci[j] * crr[j]
-        for j in range(n):
-            out[p0 + j] = complex(totr[j] * inv_w, toti[j] * inv_w)
-
-
-@nb.njit(parallel=True, fastmath=True, cache=True)
 def _single_fast_beams(tab, kappa, px, py, tx, cwre, cwim, rx, fr, sq, inv_w, out):
     """Eq. (4) for B beams of one chirp at once: ``tab`` (B, R, 2K), ``cwre/cwim`` (B, T), ``out`` (B, P).
 
     The geometry (element distances, carrier phasors, Keys weights) is the same for every beam,
-    so pass 1 runs once per block and only the table gathers run per beam.
+    so pass 1 runs once per block and only the table gathers run per beam.  Also the kernel of
+    :func:`single_bounce` (B = 1: within 1.5 % of a kernel without the beam axis).
     """
     n_b = tab.shape[0]
     n_p = px.size
@@ -747,14 +686,7 @@ def single_bounce(y: np.ndarray, tx_weights: np.ndarray, elements: Elements, chi
     if method == "exact":
         dummy = np.zeros((1, 2))
         return _exact_run(y, w_act, tx_act, elements, chirp, px, py, dummy, dummy, 0, 0, 1)[0].reshape(shape)
-    n_fft, kappa, fr, sq, _ = _constants(chirp, upsample)
-    e, pm = _radius(elements.tx_pos, elements.rx_pos), _radius(np.stack([px, py], -1))
-    tab = _tables(y, n_fft, kappa * 2 * (e + pm))  # looked up at |p - tx| + |p - rx|
-    out = np.empty(px.size, np.complex128)
-    cw = np.conj(w_act)
-    _single_fast(tab, kappa, px, py, tx_act, cw.real.copy(), cw.imag.copy(),
-                 np.asarray(elements.rx_pos, float), fr, sq, 1.0 / chirp.n_sample, out)
-    return out.reshape(shape)
+    return single_bounce_beams(y[None], w[None], elements, chirp, points, upsample=upsample)[0]
 
 
 def single_bounce_beams(ys: np.ndarray, tx_weights: np.ndarray, elements: Elements, chirp: Chirp,
@@ -788,7 +720,7 @@ def single_bounce_beams(ys: np.ndarray, tx_weights: np.ndarray, elements: Elemen
     if ys.ndim != 3 or w.ndim != 2 or len(ys) != len(w):
         raise ValueError(f"ys has shape {ys.shape!r} and tx_weights {w.shape!r}; expected (beam, rx, sample) "
                          "and (beam, tx) with the same number of beams")
-    if method == "exact" or len(ys) == 1:
+    if method == "exact":
         return np.stack([single_bounce(ys[b], w[b], elements, chirp, points, method=method, upsample=upsample)
                          for b in range(len(ys))])
     for b in range(len(ys)):
@@ -799,6 +731,7 @@ def single_bounce_beams(ys: np.ndarray, tx_weights: np.ndarray, elements: Elemen
     px, py, shape = _points(points)
     n_fft, kappa, fr, sq, _ = _constants(chirp, upsample)
     e, pm = _radius(elements.tx_pos, elements.rx_pos), _radius(np.stack([px, py], -1))
+    # looked up at |p - tx| + |p - rx|
     tab = _tables(ys.reshape(-1, ys.shape[-1]), n_fft, kappa * 2 * (e + pm)).reshape(len(ys), ys.shape[1], -1)
     cw = np.conj(w[:, act])
     out = np.empty((len(ys), px.size), np.complex128)
