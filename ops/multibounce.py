@@ -39,7 +39,7 @@ Two implementations of every estimator:
   10 cm at 100 MHz/us.  The first-order coupling is a second profile ``P1``
   needed at the same fractional bin ``m = kappa B`` as the main one, times the
   path length ``B = m / kappa``; it is folded into the main table at the
-  integer bins (:func:`_folded_tables`), so each look-up reads one table.
+  integer bins (:func:`_tables`), so each look-up reads one table.
   Fast and exact agree to about 2e-4 of the map peak.
 
 Notes
@@ -546,49 +546,53 @@ def _constants(chirp: Chirp, upsample: int) -> tuple[int, float, float, float, f
     return n_fft, kappa, chirp.ref_freq_hz / C, s / (2 * C * C), s / (C * C)
 
 
-def _tables(z: np.ndarray, n_fft: int, max_bin: float) -> np.ndarray:
+def _tables(z: np.ndarray, n_fft: int, max_bin: float, z1: np.ndarray | None = None,
+            kappa: float = 1.0) -> np.ndarray:
     """Band-centred range profiles ``P(k) = e^{+j 2 pi n_c k / N} FFT_N(z)[k mod N]`` for k = -OFF...
 
     Returned as float64 rows of interleaved (re, im) pairs, ``tab[i, 2 (k + OFF) + {0, 1}]``: a Keys
     look-up then reads its 4 taps from one 64-byte stretch, and LLVM pairs the real and imaginary
     loads and multiply-adds into 2-wide vector operations (measured 13-25 % faster for the
     single-bounce kernel than separate float32 re and im tables).  The FFT runs in complex64 (its
-    round-off, ~1e-7 of the peak, is far below the interpolation error) on one thread; the
-    band-centring phasor is one numba pass.
+    round-off, ~1e-7 of the peak, is far below the interpolation error) on one thread, one call
+    for all rows; the band-centring phasor (and the fold below) is one parallel numba pass.
+
+    With ``z1`` (a first-order coupling profile for every row of ``z``) the table is
+    ``P0(k) + (k / kappa) P1(k)``.  The multi-bounce kernels need ``P0(m) + B P1(m)`` at the
+    fractional bin ``m = kappa B`` of the variable path length ``B``.  Because ``B = m / kappa``
+    exactly, the coupling can be folded into the table at the integer bins before the look-up:
+    the Keys interpolation of the folded table differs from ``Keys(P0)(m) + B Lin(P1)(m)`` only
+    by the interpolation error of the coupling profile, itself ~1e-3 of ``P0`` (a few 1e-7 of the
+    peak), and it halves the table reads.
     """
     w = z.shape[-1]
-    spec = scipy.fft.fft(np.asarray(z, np.complex64).reshape(-1, w), n=n_fft, axis=-1, workers=1)
+    rows = np.asarray(z, np.complex64).reshape(-1, w)
+    n_rows = rows.shape[0]
+    if z1 is not None:
+        rows = np.concatenate([rows, np.asarray(z1, np.complex64).reshape(-1, w)])
+    spec = scipy.fft.fft(rows, n=n_fft, axis=-1, workers=1)
     k = np.arange(-_OFF, int(math.ceil(max_bin)) + 4)
     ph = np.exp(2j * np.pi * ((w - 1) / 2) * k / n_fft)
-    tab = np.empty((spec.shape[0], 2 * k.size))
-    _centre(spec, k % n_fft, ph.real.copy(), ph.imag.copy(), tab)
+    tab = np.empty((n_rows, 2 * k.size))
+    _centre(spec, k % n_fft, ph.real.copy(), ph.imag.copy(), k / kappa, z1 is not None, tab)
     return tab
 
 
-@nb.njit(cache=True, fastmath=True)
-def _centre(spec, kk, phr, phi, tab):
-    for i in range(spec.shape[0]):
+@nb.njit(parallel=True, cache=True, fastmath=True)
+def _centre(spec, kk, phr, phi, blen, fold, tab):
+    """``tab[i]`` = centred ``spec[i]`` (+ ``blen`` x centred ``spec[n + i]`` with ``fold``), interleaved."""
+    n = tab.shape[0]
+    for i in nb.prange(n):
         for j in range(kk.size):
             v = spec[i, kk[j]]
-            tab[i, 2 * j] = v.real * phr[j] - v.imag * phi[j]
-            tab[i, 2 * j + 1] = v.real * phi[j] + v.imag * phr[j]
-
-
-def _folded_tables(z0: np.ndarray, z1: np.ndarray, n_fft: int, kappa: float,
-                   max_bin: float) -> np.ndarray:
-    """One table ``P0(k) + (k / kappa) P1(k)`` for a profile plus a first-order coupling profile.
-
-    The multi-bounce kernels need ``P0(m) + B P1(m)`` at the fractional bin ``m = kappa B`` of the
-    variable path length ``B``.  Because ``B = m / kappa`` exactly, the coupling can be folded into
-    the table at the integer bins before the look-up: the Keys interpolation of the folded table
-    differs from ``Keys(P0)(m) + B Lin(P1)(m)`` only by the interpolation error of the coupling
-    profile, itself ~1e-3 of ``P0`` (a few 1e-7 of the peak), and it halves the table reads.
-    """
-    t0 = _tables(z0, n_fft, max_bin)
-    t1 = _tables(z1, n_fft, max_bin)
-    b = (np.arange(t0.shape[-1]) // 2 - _OFF) / kappa  # the path length of each (re, im) entry's bin
-    t0 += b * t1
-    return t0
+            re = v.real * phr[j] - v.imag * phi[j]
+            im = v.real * phi[j] + v.imag * phr[j]
+            if fold:
+                u = spec[n + i, kk[j]]
+                re += blen[j] * (u.real * phr[j] - u.imag * phi[j])
+                im += blen[j] * (u.real * phi[j] + u.imag * phr[j])
+            tab[i, 2 * j] = re
+            tab[i, 2 * j + 1] = im
 
 
 @nb.njit(cache=True, fastmath=True)
@@ -790,7 +794,7 @@ def double_bounce(y: np.ndarray, tx_weights: np.ndarray, elements: Elements, chi
     g1 = (u * (2j * np.pi * sc2 * delta)[:, :, None]).sum(axis=1)
     pm, am, e = _radius(np.stack([px, py], -1)), _radius(anchors), _radius(elements.rx_pos)
     reach = kappa * (2 * pm + am + e)  # looked up at |a - p'| + |p' - rx|
-    tab = _folded_tables(g0[:, None, :] * y[None], g1[:, None, :] * y[None], n_fft, kappa, reach)
+    tab = _tables(g0[:, None, :] * y[None], n_fft, reach, g1[:, None, :] * y[None], kappa)
     out_c = np.empty((n_k, px.size) if not average else (0, 0), np.complex128)
     out_abs = np.empty(px.size)
     _double_fast(tab, kappa, px, py, anchors, abar, np.asarray(elements.rx_pos, float),
@@ -856,7 +860,7 @@ def triple_bounce(y: np.ndarray, tx_weights: np.ndarray, elements: Elements, chi
     Eq. (10).  The fast kernel folds both fixed legs, summed over every
     (t, r), into one profile per anchor pair; the chirp-term coupling
     ``S (E_tr - E_mean) b / c^2`` is kept to first order (folded into that
-    profile, see :func:`_folded_tables`).
+    profile, see :func:`_tables`).
     """
     y = np.asarray(y, complex)
     w = np.asarray(tx_weights, complex)
@@ -889,7 +893,7 @@ def triple_bounce(y: np.ndarray, tx_weights: np.ndarray, elements: Elements, chi
                            2 * np.pi * sc2)
     ebar = abar + dbar
     reach = kappa * 2 * (_radius(np.stack([px, py], -1)) + _radius(pa, pb))  # at |a - p''| + |p'' - b|
-    tab = _folded_tables(z0, z1, n_fft, kappa, reach)
+    tab = _tables(z0, n_fft, reach, z1, kappa)
     out_c = np.empty((n_k, px.size) if not average else (0, 0), np.complex128)
     out_abs = np.empty(px.size)
     upos, inv = np.unique(np.concatenate([pa, pb]), axis=0, return_inverse=True)
