@@ -215,13 +215,24 @@ def _draw_map(ax, da: xr.DataArray, ds: xr.Dataset, unit: dict) -> None:
         pi = unit.get("pose") or 0
         px, py = ds.pose_xy.values[ri, pi]
         yaw = np.deg2rad(float(ds.pose_yaw_deg.values[ri, pi]) + float(unit.get("orientation_deg") or 0.0))
-        R, A = np.meshgrid(r, a, indexing="ij")
+        # explicit polar cell edges (midpoints, extended by half a step at both ends): the cell
+        # centres mapped to x, y are not monotonic, so pcolormesh cannot infer the edges itself
+        R, A = np.meshgrid(_edges(r), _edges(a), indexing="ij")
         ax.pcolormesh(px + R * np.cos(yaw + A), py + R * np.sin(yaw + A), np.asarray(da.values, float),
-                      shading="nearest", cmap="inferno", norm=_norm(vals))
+                      shading="flat", cmap="inferno", norm=_norm(vals))
         return
     ydim, xdim = da.dims
     x, y = np.asarray(da[xdim].values, float), np.asarray(da[ydim].values, float)
     ax.imshow(vals, origin="lower", extent=[x[0], x[-1], y[0], y[-1]], cmap="inferno", aspect="auto", norm=_norm(vals))
+
+
+def _edges(c: np.ndarray) -> np.ndarray:
+    """Cell edges of 1-D cell centres ``c`` (n + 1 values; a single centre gets a unit-width cell)."""
+    c = np.asarray(c, float)
+    if c.size == 1:
+        return np.array([c[0] - 0.5, c[0] + 0.5])
+    mid = (c[1:] + c[:-1]) / 2
+    return np.concatenate([[c[0] - (mid[0] - c[0])], mid, [c[-1] + (c[-1] - mid[-1])]])
 
 
 def _norm(vals: np.ndarray):
