@@ -214,7 +214,7 @@ def _cis(x):
     return (-q * s if odd else even * c), (q * c if odd else even * s)
 
 
-# The fast kernels work on blocks of _BLOCK pixels and loop over the pixels innermost.  Every
+# The fast kernels work on blocks of pixels (_BLOCK, _BLOCK_B) and loop over the pixels innermost.  Every
 # (pixel, look-up) is split in two passes: pass 1 (distances, bin index, Keys weights, carrier
 # phasors) is branch- and integer-free except for an int32 conversion, so LLVM vectorises it on AVX2;
 # pass 2 is the data-dependent gather + multiply-accumulate, which stays scalar (AVX2 gathers are
@@ -716,8 +716,9 @@ def single_bounce_beams(ys: np.ndarray, tx_weights: np.ndarray, elements: Elemen
     The fast kernel computes the geometry (element distances, carrier
     phasors and interpolation weights, which depend on the pixel and the
     elements only) once for all beams and runs only the table look-ups per
-    beam; its result is bit-equal to :func:`single_bounce` beam by beam.
-    TX elements inactive in some beams simply carry a zero weight there.
+    beam (:func:`single_bounce` is this with one beam).  TX elements inactive
+    in some beams carry a zero weight there, which adds exact zeros: each
+    beam's map equals its one-beam map.
     """
     ys = np.asarray(ys, complex)
     w = np.asarray(tx_weights, complex)
