@@ -18,7 +18,10 @@ person-count error, the paper's ratios next to ours, the
 sigma-superposition baseline and (with ``--param beam_weighted=true``) the
 beam-weighted variant.
 
-Usage: ``python benchmarks/repro_mpl.py [--seeds 20] [--param key=value ...] [--out FILE]``.
+Usage: ``python benchmarks/repro_mpl.py [--seeds 20] [--first-seed 0] [--param key=value ...] [--out FILE]
+[--pool FILE ...]``.  ``--first-seed 100`` evaluates the held-out seeds 100.. on which defaults were chosen;
+``--out`` also stores the per-run rows, and ``--pool`` adds the rows of earlier ``--out`` files (disjoint
+seeds, same parameters) to this run's before the statistics.
 Exits non-zero when a ratio misses the project's target.
 """
 
@@ -56,9 +59,10 @@ def known_wall_distance(exp) -> float:
     raise KeyError("the experiment has no wall object in its truth")
 
 
-def run(seeds: int, params: MplParams, duration_s: float, wall_known: bool = True) -> dict:
-    rows = []
-    for seed in range(seeds):
+def run(seeds: int, params: MplParams, duration_s: float, wall_known: bool = True, first_seed: int = 0,
+        pooled: list[dict] | None = None) -> dict:
+    rows = list(pooled or [])
+    for seed in range(first_seed, first_seed + seeds):
         people = 3 + seed % 3
         for wall in (False, True):
             for cfg, (npos, rot) in CONFIGS.items():
@@ -79,7 +83,9 @@ def run(seeds: int, params: MplParams, duration_s: float, wall_known: bool = Tru
                     rows.append({"seed": seed, "wall": wall, "config": cfg, "variant": variant, "people": people,
                                  "chamfer": chamfer(tr, det), "count_error": abs(len(det) - people),
                                  "signed_count_error": len(det) - people})
-    return summarise(rows)
+    out = summarise(rows)
+    out["rows"] = rows
+    return out
 
 
 def summarise(rows: list[dict]) -> dict:
@@ -150,6 +156,8 @@ def _ratio_ci(rows: list[dict], variant: str, rng: np.random.Generator, n_boot: 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=20)
+    ap.add_argument("--first-seed", type=int, default=0)
+    ap.add_argument("--pool", action="append", default=[], help="an earlier --out report whose rows are pooled in")
     ap.add_argument("--duration-s", type=float, default=30.0)
     ap.add_argument("--param", action="append", default=[], help="MplParams override key=value (JSON value)")
     ap.add_argument("--out", default=None)
@@ -165,17 +173,32 @@ def main(argv: list[str] | None = None) -> int:
         except json.JSONDecodeError:
             kw[k] = v
     params = MplParams(**kw)
+    mine = set(range(a.first_seed, a.first_seed + a.seeds))
+    pooled: list[dict] = []
+    for path in a.pool:
+        with open(path) as f:
+            old = json.load(f)
+        if "rows" not in old:
+            raise SystemExit(f"{path}: no 'rows' (written by an older repro_mpl.py); rerun it with --out")
+        if old.get("params") != json.loads(params.model_dump_json()) or old.get("wall_compensation") != a.wall:
+            raise SystemExit(f"{path}: its params/--wall differ from this run's; pool only runs of the same settings")
+        clash = sorted(mine & {r["seed"] for r in old["rows"]})
+        if clash:
+            raise SystemExit(f"{path}: seeds {clash[:5]} are also in this run; pool disjoint seed ranges (--first-seed)")
+        mine |= {r["seed"] for r in old["rows"]}
+        pooled += old["rows"]
     t0 = time.perf_counter()
-    rep = run(a.seeds, params, a.duration_s, wall_known=a.wall == "known")
+    rep = run(a.seeds, params, a.duration_s, wall_known=a.wall == "known", first_seed=a.first_seed, pooled=pooled)
+    rows = rep.pop("rows")
     rep["wall_compensation"] = a.wall
-    rep["seeds"] = a.seeds
+    rep["seeds"] = sorted(mine)
     rep["params"] = json.loads(params.model_dump_json())
     rep["seconds"] = round(time.perf_counter() - t0, 1)
     text = json.dumps(rep)
     print(text)
     if a.out:
         with open(a.out, "w") as f:
-            f.write(json.dumps(rep, indent=1))
+            f.write(json.dumps({**rep, "rows": rows}, indent=1))
     return 0 if rep["targets_met"] else 1
 
 

@@ -80,6 +80,19 @@ Interpretations and additions, written down:
   background-subtracted data (``background_stages``), as the paper does for
   Fig. 10; stage 1 keeps the raw data so the reflectors stay visible as
   anchors.
+* Aliased cells (``max_beat_fraction``, default 1.0): a cell whose longest
+  modelled path over the stage's anchors (pairs) beats at or above
+  ``max_beat_fraction x fs`` is not evaluated and not used as CFAR training.
+  Complex sampling at ``fs`` folds such a beat onto one ``c fs / S`` of path
+  shorter (30.4 m for the Hydra chirp), so the matched filter there correlates
+  with strong short-range returns: in the 360 deg triple-bounce map the far
+  cells behind the radar (path up to ~33 m via an anchor at 4 m) otherwise
+  became detections with some of the largest TCRs of the map.  The physical
+  IF low-pass (0.9 fs on the AWR complex1x path, as simulated) removes real
+  paths that long anyway.  On ``reproduce hydra --quick`` this moved the
+  triple-bounce median from 0.70 to 0.655 m; single and double bounce are
+  unchanged (their paths stay under 24 m on the 8 m grid).  ``None`` switches
+  it off.
 * Merging: detections of one stage closer than ``merge_radius_m`` (default
   0.5 m) are one object (over beams and within a beam).
 * Baseline (section 5.1): single-bounce detections of eq. (4) over main and
@@ -131,6 +144,9 @@ class HydraParams(pydantic.BaseModel, extra="forbid"):
     exclusion_radius_m: float = pydantic.Field(0.3, ge=0)
     mainlobe_margin_deg: float = pydantic.Field(0.0, ge=0)
     anchor_min_gain_db: float = pydantic.Field(-6.0, le=0)
+    max_beat_fraction: float | None = pydantic.Field(
+        1.0, gt=0, le=1, description="cells whose modelled beat on some anchor (pair) is at or above this fraction "
+                                     "of the complex sample rate are not evaluated (they alias); None: off")
     merge_radius_m: float = pydantic.Field(0.5, ge=0)
     rx_sidelobe_factor: float = pydantic.Field(2.0, ge=0)
     iso_delay_exclusion_m: float = pydantic.Field(0.3, ge=0)
@@ -380,6 +396,31 @@ def _iso_delay_ok(xy: np.ndarray, pa: np.ndarray, pb: np.ndarray, known: np.ndar
     return out.reshape(xy.shape[:-1])
 
 
+def _in_passband(xy: np.ndarray, first: np.ndarray, last: np.ndarray, chirp: Chirp,
+                 fraction: float | None) -> np.ndarray:
+    """Cells whose longest modelled path beats below ``fraction x fs`` (see ``max_beat_fraction``).
+
+    The path of a cell ``x`` on anchors ``(p, q)`` is ``|p| + |p - x| + |x - q| + |q|``
+    (``p = q = 0`` for the single bounce's ``2 |x|``, ``q = 0`` for the double
+    bounce); its beat is ``S path / c``.  Complex sampling at ``fs`` folds a beat
+    ``f >= fs`` onto ``f - fs``, so the matched filter of such a cell correlates
+    with the returns of paths ``c fs / S`` shorter (30.4 m for the Hydra chirp):
+    the triple-bounce map's far cells behind the radar otherwise pick up the
+    strong short-range returns.  The maximum over all pairs ``first x last``
+    separates into ``max_p (|p| + |p - x|) + max_q (|x - q| + |q|)``.
+    Element offsets from the array centre (a few cm) are ignored.
+    """
+    if fraction is None:
+        return np.ones(xy.shape[:-1], bool)
+    l_max = fraction * chirp.sample_rate_hz * C / chirp.slope_hz_per_s
+
+    def longest(anchors: np.ndarray) -> np.ndarray:
+        return np.max([np.hypot(*a) + np.hypot(xy[..., 0] - a[0], xy[..., 1] - a[1])
+                       for a in np.asarray(anchors, float).reshape(-1, 2)], axis=0)
+
+    return longest(first) + longest(last) < l_max
+
+
 def _illuminated(beam: _Beam, anchors: list[_Det], tx_pos: np.ndarray, min_gain_db: float) -> list[_Det]:
     if not anchors:
         return []
@@ -402,8 +443,10 @@ def _stage_single(ys, beams, elements, grid, cols, params):
                                    elements, chirp, xy, method=params.method, upsample=params.upsample)
         sigmas.update({b.config: m for b, m in zip(group, maps)})
     powers = [np.abs(sigmas[b.config]) ** 2 for b in beams]
-    for power, (tcr, d) in zip(powers, _detect([(p, valid) for p in powers], params, params.fov_deg >= 180, grid,
-                                               cols)):
+    zero = np.zeros((1, 2))
+    valids = {c: valid & _in_passband(xy, zero, zero, c, params.max_beat_fraction) for c in {b.chirp for b in beams}}
+    maps = [(p, valids[b.chirp]) for p, b in zip(powers, beams)]
+    for power, (tcr, d) in zip(powers, _detect(maps, params, params.fov_deg >= 180, grid, cols)):
         tcrs.append((tcr, power))
         dets += _ghost_zero(d, params.ghost_azimuth_tol_deg)
     return tcrs, dets
@@ -421,11 +464,12 @@ def _stage_double(ym, beams, elements, grid, cols, params, s1):
             continue
         lo, hi = b.mainlobe_deg
         outside = (az < lo - params.mainlobe_margin_deg) | (az > hi + params.mainlobe_margin_deg)
-        key = tuple(np.round(np.ravel([a.xy for a in anchors]), 9))
+        key = (b.chirp, *np.round(np.ravel([a.xy for a in anchors]), 9))
         if key not in iso:  # beams that illuminate the same anchors share the mask
             known = np.array([[np.hypot(*(a.xy - q.xy)) + np.hypot(*q.xy) for q in s1] for a in anchors])
-            iso[key] = far & _iso_delay_ok(xy, np.array([a.xy for a in anchors]), np.zeros((len(anchors), 2)), known,
-                                           params.iso_delay_exclusion_m)
+            pa = np.array([a.xy for a in anchors])
+            iso[key] = far & _iso_delay_ok(xy, pa, np.zeros((len(anchors), 2)), known, params.iso_delay_exclusion_m)
+            iso[key] &= _in_passband(xy, pa, np.zeros((1, 2)), b.chirp, params.max_beat_fraction)
         valid = iso[key] & outside[None, :]
         power = np.full(valid.shape, np.nan)
         if valid.any():
@@ -455,11 +499,13 @@ def _stage_triple(ym, beams, elements, grid, params, s1, s2):
         pairs = [(p.xy, q.xy) for p in tx_side for q in rx_side]
         if not pairs:
             continue
-        key = tuple(np.round(np.ravel(pairs), 9))
+        key = (b.chirp, *np.round(np.ravel(pairs), 9))
         if key not in iso:  # beams that illuminate the same anchors share the mask
             known = np.array([[np.hypot(*(p - k.xy)) + np.hypot(*(k.xy - q)) for k in s1 + s2] for p, q in pairs])
             iso[key] = far & _iso_delay_ok(xy, np.array([p for p, _ in pairs]), np.array([q for _, q in pairs]),
                                            known, params.iso_delay_exclusion_m)
+            iso[key] &= _in_passband(xy, np.array([p.xy for p in tx_side]), np.array([q.xy for q in rx_side]),
+                                     b.chirp, params.max_beat_fraction)
         valid = iso[key]
         power = np.full(valid.shape, np.nan)
         if valid.any():

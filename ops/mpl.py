@@ -91,10 +91,38 @@ Interpretations (the paper does not say)
   and recover them (true ranges without a ring within 6 cm: 24 of 237 at 3
   positions without rotation, 2 of 237 with it, seeds 0-19).  A merged ring still
   passes within a few cm of both people, so these recoveries change the product
-  map little; the Chamfer distance is dominated by ghost estimates where rings
-  of different people from every position happen to cross (~1 false estimate per
-  trial in every configuration), which rotation cannot remove because it adds no
-  new radar positions.
+  map little; without the explain-away step below the Chamfer distance is
+  dominated by ghost estimates where rings of different people from every
+  position happen to cross (~1 false estimate per trial in every configuration).
+* Explain-away of ring-crossing ghosts (``explain_gain``, default 0.5;
+  :func:`explain_away`; an extension of eq. 7's "pixels above tau_I", which the
+  issue allows as a documented extraction): eq. 7 peaks not only at the people
+  but wherever one ring of each position crosses, and with 3 collinear positions
+  and 3-5 people such crossings of rings of *different* people can rise above
+  the 99th percentile even with exact rings (two of them in the test
+  ``test_explain_away_removes_ring_crossing_ghosts``).  The estimates above
+  ``tau_I`` are therefore accepted strongest first, and each accepted estimate
+  scales the rings that pass within ``explain_capture_sigma`` (2) ``sigma_I`` of
+  it by ``1 - gain``; a candidate is kept only while its map peak, scaled by the
+  fraction of its eq. 7 intensity the remaining ring weights leave, still
+  reaches ``tau_I``.  This is CLEAN's sequential subtraction (Hogbom 1974)
+  applied to rings.  A ghost made of ``k`` explained rings drops by ``2^-k``; a
+  person sharing one ring with a neighbour (two people at one range from one
+  position give one peak) drops only by 2 and stays, which removing rings outright
+  (``gain = 1``) would lose.  How gain and capture were chosen: on the held-out
+  seeds 100-119 of the eight TTW settings (never the reported seeds 0-39), gain
+  in {0.5, 0.75, 1} x capture in {1, 2, 3} sigma_I; 0.5 was the only gain that
+  did not lose people (1 doubled the 3-position p90, 0.75 lost people with a
+  wider capture), and with 0.5 the capture made no difference; the mean
+  person-count error fell from 1.0 / 1.07 / 1.05 / 0.65 to 0.62 / 0.28 / 0.47 /
+  0.12 (3 positions, 3 + rotation, 5, 5 + rotation).  Rotation gains most: it
+  recovers the rings eq. 4 merged at orientation 0, so the true people explain
+  every ring and the ghosts lose all of theirs.  On the reported seeds 0-39
+  (``benchmarks/repro_mpl.py --seeds 40``) the person-count error went from
+  1.11 / 1.29 to 0.53 / 0.41 and the 90th-percentile Chamfer from 0.277 / 0.270
+  to 0.219 / 0.213 m (3 positions / with rotation).  ``explain_gain = 0`` gives
+  every estimate above ``tau_I`` (the previous behaviour).  Applied to the
+  ``mpl`` variant; the baseline has no rings and ``mpl-beam`` keeps every estimate.
 * Person estimates: eq. 7 defines the estimate as the *set of pixels* above
   ``tau_I``; a detection table needs points.  Default ``extraction="peaks"``:
   every local maximum of ``S`` above ``tau_I`` (at least ``min_separation_m`` =
@@ -164,6 +192,11 @@ class MplParams(pydantic.BaseModel, extra="forbid"):
     min_region_px: int = pydantic.Field(1, ge=1, description="smallest connected region kept, pixels")
     extraction: Extraction = pydantic.Field("peaks", description="'regions' or 'peaks' (see extract_people)")
     min_separation_m: float = pydantic.Field(0.3, gt=0, description="'peaks': least distance between two estimates, m")
+    explain_gain: float = pydantic.Field(
+        0.5, ge=0, le=1, description="sequential explain-away of the 'mpl' estimates: each accepted estimate scales the "
+                                     "rings it lies on by (1 - gain); 0: off (every estimate above tau_I is kept)")
+    explain_capture_sigma: float = pydantic.Field(
+        2.0, gt=0, description="a ring 'passes through' an estimate when their ranges differ by at most this many sigma_I")
     wall_distance_m: float | None = pydantic.Field(
         None, description="known wall (extension): its front face is the plane u . x = this (global frame, m), u the "
                           "unit vector of wall_normal_deg; None: no wall compensation (the paper)")
@@ -738,6 +771,95 @@ def _local_peaks(m, labels, lab, sl, x, y, rad):
     return out
 
 
+def ring_intensity_at(points: np.ndarray, centres: np.ndarray, rings: list[np.ndarray], *, sigma: float,
+                      min_subset: int, weights: list[np.ndarray] | None = None, wall: tuple | None = None) -> np.ndarray:
+    """Eqs. 6-7 evaluated directly at ``points`` (n, 2), optionally with a weight per ring.
+
+    ``I_p(x) = sum_j w_pj N(|x - p| - r_pj; sigma)`` and ``S = sum_{k >= n_p} e_k(I_1..I_P)``
+    (the sum over subsets of products, by the elementary symmetric polynomials);
+    ``weights=None`` is eq. 6 itself.  Exact numpy (no truncation at ``n_sigma``).
+
+    Examples
+    --------
+    >>> c = np.array([[0.0, 0.0], [2.0, 0.0]])
+    >>> s = ring_intensity_at(np.array([[1.0, 0.0]]), c, [np.array([1.0]), np.array([1.0])], sigma=0.05, min_subset=2)
+    >>> round(float(s[0]) * (2 * np.pi * 0.05**2), 6)   # the product of two ring peaks 1 / (sqrt(2 pi) sigma)
+    1.0
+    """
+    pts = np.asarray(points, float).reshape(-1, 2)
+    n_pos = len(centres)
+    inten = np.zeros((n_pos, len(pts)))
+    for p, c in enumerate(np.asarray(centres, float)):
+        r = np.asarray(rings[p], float).ravel()
+        if not len(r):
+            continue
+        dx, dy = pts[:, 0] - c[0], pts[:, 1] - c[1]
+        rho = np.hypot(dx, dy) if wall is None else wall_range(dx, dy, c, wall)
+        g = np.exp(-((rho[:, None] - r[None]) ** 2) / (2 * sigma**2)) / (SQRT_2PI * sigma)
+        inten[p] = g @ (np.ones(len(r)) if weights is None else np.asarray(weights[p], float))
+    e = np.zeros((n_pos + 1, len(pts)))
+    e[0] = 1.0
+    for p in range(n_pos):
+        e[1:] = e[1:] + inten[p] * e[:-1]  # right side evaluated first: e_k += I_p e_{k-1} with the old e
+    return e[min_subset:].sum(0)
+
+
+def explain_away(xy: np.ndarray, score: np.ndarray, tau: float, centres: np.ndarray, rings: list[np.ndarray], *,
+                 sigma: float, min_subset: int, gain: float = 0.5, capture_m: float = 0.1,
+                 wall: tuple | None = None) -> np.ndarray:
+    """Sequential explain-away of person estimates (a CLEAN-style extension of eq. 7; indices kept, in order).
+
+    The candidates are the estimates above ``tau_I`` (:func:`extract_people`).
+    Repeatedly the candidate with the largest remaining intensity is accepted
+    and every ring that passes within ``capture_m`` of it (``| |x - p| - r | <=
+    capture_m``) has its weight multiplied by ``1 - gain``; a candidate's
+    remaining intensity is its map peak ``score`` times ``S_w(x) / S(x)``
+    (:func:`ring_intensity_at` with the current ring weights and with all
+    weights 1).  The loop stops when no candidate's remaining intensity reaches
+    ``tau``.
+
+    Why: a ghost of eq. 7 is a point where rings of *different* people cross;
+    once those people are accepted, the rings it is made of are explained and
+    its intensity drops by ``(1 - gain)^k`` for ``k`` used rings.  A person
+    whose ring is shared with a neighbour at the same range from one position
+    (one peak for two people, eq. 4's window) loses only ``1 - gain`` and is
+    kept: hence ``gain = 0.5`` rather than removing rings outright, which
+    dropped such people (module docstring).  ``gain = 0`` keeps every candidate.
+
+    Examples
+    --------
+    >>> c = np.array([[-1.0, 0.0], [1.0, 0.0]])
+    >>> people = np.array([[0.0, 2.0], [0.0, 3.0]])
+    >>> rings = [np.hypot(*(people - q).T) for q in c]
+    >>> ghost = np.array([[0.0, -2.0]])          # the mirror image: on the same rings
+    >>> cand = np.vstack([people, ghost]); sc = ring_intensity_at(cand, c, rings, sigma=0.05, min_subset=2)
+    >>> explain_away(cand, sc, 0.5 * sc.min(), c, rings, sigma=0.05, min_subset=2).tolist()
+    [0, 1]
+    """
+    cand = np.asarray(xy, float).reshape(-1, 2)
+    score = np.asarray(score, float)
+    if gain <= 0 or len(cand) == 0:
+        return np.arange(len(cand))
+    weights = [np.ones(len(np.ravel(r))) for r in rings]
+    full = np.maximum(ring_intensity_at(cand, centres, rings, sigma=sigma, min_subset=min_subset, wall=wall), 1e-300)
+    left = list(range(len(cand)))
+    kept: list[int] = []
+    while left:
+        now = ring_intensity_at(cand[left], centres, rings, sigma=sigma, min_subset=min_subset, weights=weights,
+                                wall=wall)
+        value = score[left] * now / full[left]
+        i = int(np.argmax(value))
+        if value[i] < tau:
+            break
+        k = left.pop(i)
+        kept.append(k)
+        for p, c in enumerate(np.asarray(centres, float)):
+            dx, dy = np.array([cand[k, 0] - c[0]]), np.array([cand[k, 1] - c[1]])
+            rho = float((np.hypot(dx, dy) if wall is None else wall_range(dx, dy, c, wall))[0])
+            weights[p][np.abs(rho - np.ravel(rings[p])) <= capture_m] *= 1.0 - gain
+    return np.asarray(kept, int)
+
+
 # ----------------------------------------------------------------------------- entry point
 
 REQUIRED_VARS = ("iq", "captured", "frame_valid", "range_offset_m", "bin_length_m", "carrier_hz", "fps_hz",
@@ -845,7 +967,8 @@ def mpl_localize(trial: xr.Dataset, params: MplParams, *, background: xr.Dataset
         maps["mpl-beam"] = ring_maps(x, y, centres, geo["all_rings"], ring_yaw_rad=geo["all_yaws"],
                                      beamwidth_deg=params.beamwidth_deg, back_lobe_db=params.back_lobe_db,
                                      **common)[0]
-    dets, ds = _package(maps, x, y, centres, params)
+    explain = dict(rings=geo["rings"], min_subset=n_p, wall=wall)
+    dets, ds = _package(maps, x, y, centres, params, explain)
     return AlgorithmResult(detections=dets, maps=ds, extra={"ranges_m": geo["ranges_m"], "sigma": sig})
 
 
@@ -914,12 +1037,17 @@ def _peak_rings(trial: xr.Dataset, sig: xr.DataArray, params: MplParams) -> dict
 
 
 def _package(maps: dict, x: np.ndarray, y: np.ndarray, centres: np.ndarray,
-             params: MplParams) -> tuple[list[Detection], xr.Dataset]:
-    """Threshold and extract every variant's map; build the maps Dataset."""
+             params: MplParams, explain: dict | None = None) -> tuple[list[Detection], xr.Dataset]:
+    """Threshold and extract every variant's map (``mpl``: then :func:`explain_away`); build the maps Dataset."""
     dets, out_vars = [], {}
     for variant, m in maps.items():
         xy, score, tau = extract_people(m, x, y, percentile=params.percentile, mode=params.extraction,
                                         min_region_px=params.min_region_px, min_separation_m=params.min_separation_m)
+        if variant == "mpl" and explain is not None and params.explain_gain > 0:
+            keep = explain_away(xy, score, tau, centres, explain["rings"], sigma=params.sigma_i_m,
+                                min_subset=explain["min_subset"], gain=params.explain_gain,
+                                capture_m=params.explain_capture_sigma * params.sigma_i_m, wall=explain["wall"])
+            xy, score = xy[keep], score[keep]
         dets += [Detection(variant, float(a), float(b), float(sc), "intensity") for (a, b), sc in zip(xy, score)]
         unit = "1" if variant == "sigma-superposition" else "m-k (k = subset size; eq. 7 sums k >= n_p)"
         out_vars[variant] = xr.DataArray(m.astype(np.float32), dims=("y", "x"), attrs={

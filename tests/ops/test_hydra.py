@@ -169,3 +169,37 @@ def test_threshold_scope_beam_or_sweep():
     az = grid.azimuth_deg[cols]
     assert found["beam"] == [[(round(grid.range_m[40], 2), az[60])], [(round(grid.range_m[80], 2), az[120])]]
     assert found["sweep"] == [found["beam"][0], []]
+
+
+def test_cells_whose_beat_aliases_are_not_evaluated():
+    """max_beat_fraction: a cell whose longest modelled path beats at or above fs folds onto shorter
+    paths (complex sampling); such cells are left out of every stage, and only those."""
+    from radarflow.ops.hydra import _in_passband
+    from radarflow.ops.multibounce import Chirp
+    from radarflow.schemas.conventions import C
+
+    chirp = Chirp(77e9, 79e12, 8e6, 5e-6, 256)
+    l_max = 8e6 * C / 79e12  # 30.36 m of path
+    p, q = np.array([[4.0, 0.0]]), np.array([[2.0, 2.0], [0.0, 3.0]])
+    xy = np.array([[[-9.0, 0.0], [-1.0, 0.5], [10.0, 0.0]]])  # longest paths 31.0, 15.6, 23.4 m
+    longest = [max(np.hypot(*p[0]) + np.hypot(*(p[0] - x)) + np.hypot(*(x - b)) + np.hypot(*b) for b in q) for x in xy[0]]
+    assert (_in_passband(xy, p, q, chirp, 1.0)[0] == (np.array(longest) < l_max)).all()
+    assert _in_passband(xy, p, q, chirp, 1.0)[0].tolist() == [False, True, True]
+    assert _in_passband(xy, p, q, chirp, None).all()
+    zero = np.zeros((1, 2))
+    assert _in_passband(np.array([[15.0, 0.0], [15.3, 0.0]]), zero, zero, chirp, 1.0).tolist() == [True, False]
+
+    cell = make_cell([C1, C2, C3], [0.0], noise=1e-3)
+    assert _err(hydra_localize(cell, HydraParams()), "triple-bounce", C3) < 0.5
+    # this cell's fs (10 MHz) leaves every path of its 8 m grid in band; 0.6 fs (22.8 m) cuts the far cells
+    res = hydra_localize(cell, HydraParams(max_beat_fraction=0.6))
+    off = hydra_localize(cell, HydraParams(max_beat_fraction=None))
+    s1 = np.array(res.extra["local"]["S1"])
+    rx = np.concatenate([s1, np.array(res.extra["local"]["S2"]).reshape(-1, 2)])
+    rg, az = np.meshgrid(res.maps.range_m.values, np.deg2rad(res.maps.azimuth_deg.values), indexing="ij")
+    cells = np.stack([rg * np.cos(az), rg * np.sin(az)], -1)
+    fs, s = float(cell["sample_rate_hz"]), float(cell["slope_hz_per_s"])
+    aliased = ~_in_passband(cells, s1, rx, Chirp(77e9, s, fs, 0.0, 1), 0.6)
+    assert 0 < aliased.mean() < 0.5
+    assert np.isnan(res.maps["power_triple_bounce"].values[aliased]).all()
+    assert np.isfinite(off.maps["power_triple_bounce"].values[aliased]).any()

@@ -14,11 +14,13 @@ from radarflow.ops.mpl import (
     MplParams,
     combine_subsets,
     default_min_subset,
+    explain_away,
     extract_people,
     mpl_localize,
     peak_set,
     radial_tables,
     range_union,
+    ring_intensity_at,
     ring_map_exact,
     ring_maps,
     sigma_superposition_map,
@@ -171,6 +173,67 @@ def test_extract_people_splits_close_blobs():
         extract_people(m, y, x)
     with pytest.raises(ValueError, match="mode='blobs'"):
         extract_people(m, x, y, mode="blobs")
+
+
+# ------------------------------------------------------------------- explain-away of ring-crossing ghosts
+
+RADARS3 = np.array([[-1.0, 0.0], [0.0, 0.0], [1.0, 0.0]])
+GX, GY = np.arange(-2.5, 2.5, 0.02), np.arange(0.0, 6.0, 0.02)
+
+
+def _candidates(rings):
+    m, _ = ring_maps(GX, GY, RADARS3, rings, sigma=0.05, min_subset=3, method="exact")
+    return extract_people(m, GX, GY, percentile=99, mode="peaks", min_separation_m=0.3)
+
+
+def test_ring_intensity_at_is_eqs_6_and_7():
+    rng = np.random.default_rng(3)
+    rings = [rng.uniform(2.0, 4.0, k) for k in (2, 3, 1)]
+    m, _ = ring_maps(GX[::10], GY[::10], RADARS3, rings, sigma=0.05, min_subset=2, method="exact")
+    gx, gy = np.meshgrid(GX[::10], GY[::10])
+    at = ring_intensity_at(np.stack([gx.ravel(), gy.ravel()], 1), RADARS3, rings, sigma=0.05, min_subset=2)
+    np.testing.assert_allclose(at.reshape(m.shape), m, rtol=1e-9, atol=1e-12)
+    half = [np.full(len(r), 0.5) for r in rings]  # every I_p halved: each product of k maps scales by 2^-k
+    at3 = ring_intensity_at(np.array([[0.3, 3.0]]), RADARS3, rings, sigma=0.05, min_subset=3, weights=half)
+    assert at3[0] == pytest.approx(ring_intensity_at(np.array([[0.3, 3.0]]), RADARS3, rings, sigma=0.05,
+                                                     min_subset=3)[0] / 8)
+
+
+def test_explain_away_removes_ring_crossing_ghosts():
+    """Seated people with exact rings: eq. 7 also peaks where rings of different people cross (above tau_I);
+    once the people are accepted those rings are explained and the crossings fall under tau_I."""
+    people = np.array([[-0.82, 3.55], [-0.81, 2.52], [-0.27, 3.07]])
+    rings = [np.hypot(*(people - c).T) for c in RADARS3]
+    xy, score, tau = _candidates(rings)
+    assert len(xy) == 5  # three people and two ghosts, e.g. near (0.74, 3.06)
+    keep = explain_away(xy, score, tau, RADARS3, rings, sigma=0.05, min_subset=3, gain=0.5, capture_m=0.1)
+    assert chamfer(people, xy[keep]) < 0.02 and len(keep) == 3
+    assert explain_away(xy, score, tau, RADARS3, rings, sigma=0.05, min_subset=3, gain=0.0).tolist() == [0, 1, 2, 3, 4]
+
+
+def test_explain_away_keeps_a_person_whose_ring_is_shared():
+    """Two people at the same range from the middle radar give it one ring: gain 0.5 keeps both, removing
+    the rings outright (gain 1) loses the second one."""
+    a, b = np.array([0.0, 2.5]), np.array([0.8, np.sqrt(2.5**2 - 0.8**2)])
+    people = np.array([a, b, [-0.6, 3.4]])
+    rings = [np.hypot(*(people - c).T) for c in RADARS3]
+    rings[1] = np.unique(np.round(rings[1], 9))
+    assert len(rings[1]) == 2
+    xy, score, tau = _candidates(rings)
+    half = explain_away(xy, score, tau, RADARS3, rings, sigma=0.05, min_subset=3, gain=0.5, capture_m=0.1)
+    assert chamfer(people, xy[half]) < 0.02 and len(half) == 3
+    assert len(explain_away(xy, score, tau, RADARS3, rings, sigma=0.05, min_subset=3, gain=1.0, capture_m=0.1)) == 2
+
+
+def test_explain_away_in_mpl_localize_only_drops_estimates(los5):
+    exp, ds = los5
+    trial = ds.sel(trial="t000").isel(pose=slice(0, 3))
+    on = mpl_localize(trial, MplParams())
+    off = mpl_localize(trial, MplParams(explain_gain=0.0))
+    kept = {(round(d.x_m, 9), round(d.y_m, 9)) for d in on.by_variant("mpl")}
+    assert kept <= {(round(d.x_m, 9), round(d.y_m, 9)) for d in off.by_variant("mpl")}
+    assert on.by_variant("mpl")[0] == off.by_variant("mpl")[0]  # the strongest estimate is always kept
+    assert _xy(on, "sigma-superposition").tolist() == _xy(off, "sigma-superposition").tolist()
 
 
 # ------------------------------------------------------------------- entry point, simulated physics
