@@ -397,7 +397,7 @@ def _iso_delay_ok(xy: np.ndarray, pa: np.ndarray, pb: np.ndarray, known: np.ndar
 
 
 def _in_passband(xy: np.ndarray, first: np.ndarray, last: np.ndarray, chirp: Chirp,
-                 fraction: float | None) -> np.ndarray:
+                 fraction: float | None, cache: dict | None = None) -> np.ndarray:
     """Cells whose longest modelled path beats below ``fraction x fs`` (see ``max_beat_fraction``).
 
     The path of a cell ``x`` on anchors ``(p, q)`` is ``|p| + |p - x| + |x - q| + |q|``
@@ -408,15 +408,22 @@ def _in_passband(xy: np.ndarray, first: np.ndarray, last: np.ndarray, chirp: Chi
     the triple-bounce map's far cells behind the radar otherwise pick up the
     strong short-range returns.  The maximum over all pairs ``first x last``
     separates into ``max_p (|p| + |p - x|) + max_q (|x - q| + |q|)``.
-    Element offsets from the array centre (a few cm) are ignored.
+    Element offsets from the array centre (a few cm) are ignored.  ``cache``
+    (one dict per stage and grid) keeps ``|a| + |a - x|`` per anchor ``a``.
     """
     if fraction is None:
         return np.ones(xy.shape[:-1], bool)
     l_max = fraction * chirp.sample_rate_hz * C / chirp.slope_hz_per_s
+    cache = {} if cache is None else cache
+
+    def leg(a: np.ndarray) -> np.ndarray:
+        key = (float(a[0]), float(a[1]))
+        if key not in cache:
+            cache[key] = np.hypot(*a) + np.hypot(xy[..., 0] - a[0], xy[..., 1] - a[1])
+        return cache[key]
 
     def longest(anchors: np.ndarray) -> np.ndarray:
-        return np.max([np.hypot(*a) + np.hypot(xy[..., 0] - a[0], xy[..., 1] - a[1])
-                       for a in np.asarray(anchors, float).reshape(-1, 2)], axis=0)
+        return np.max([leg(a) for a in np.asarray(anchors, float).reshape(-1, 2)], axis=0)
 
     return longest(first) + longest(last) < l_max
 
@@ -458,6 +465,7 @@ def _stage_double(ym, beams, elements, grid, cols, params, s1):
     tcrs, dets, done = [], [], []
     far = _far_from(xy, [a.xy for a in s1], params.exclusion_radius_m)  # the same for every beam
     iso: dict[tuple, np.ndarray] = {}
+    legs: dict = {}  # |a| + |a - x| per anchor, shared by the passband masks of the beams
     for b in beams:
         anchors = _illuminated(b, s1, elements.tx_pos, params.anchor_min_gain_db)
         if not anchors:
@@ -469,7 +477,7 @@ def _stage_double(ym, beams, elements, grid, cols, params, s1):
             known = np.array([[np.hypot(*(a.xy - q.xy)) + np.hypot(*q.xy) for q in s1] for a in anchors])
             pa = np.array([a.xy for a in anchors])
             iso[key] = far & _iso_delay_ok(xy, pa, np.zeros((len(anchors), 2)), known, params.iso_delay_exclusion_m)
-            iso[key] &= _in_passband(xy, pa, np.zeros((1, 2)), b.chirp, params.max_beat_fraction)
+            iso[key] &= _in_passband(xy, pa, np.zeros((1, 2)), b.chirp, params.max_beat_fraction, legs)
         valid = iso[key] & outside[None, :]
         power = np.full(valid.shape, np.nan)
         if valid.any():
@@ -494,6 +502,7 @@ def _stage_triple(ym, beams, elements, grid, params, s1, s2):
     tcrs, dets, done = [], [], []
     far = _far_from(xy, [a.xy for a in s1 + s2], params.exclusion_radius_m)  # the same for every beam
     iso: dict[tuple, np.ndarray] = {}
+    legs: dict = {}  # |a| + |a - x| per anchor, shared by the passband masks of the beams
     for b in beams:
         tx_side = _illuminated(b, s1, elements.tx_pos, params.anchor_min_gain_db)
         pairs = [(p.xy, q.xy) for p in tx_side for q in rx_side]
@@ -505,7 +514,7 @@ def _stage_triple(ym, beams, elements, grid, params, s1, s2):
             iso[key] = far & _iso_delay_ok(xy, np.array([p for p, _ in pairs]), np.array([q for _, q in pairs]),
                                            known, params.iso_delay_exclusion_m)
             iso[key] &= _in_passband(xy, np.array([p.xy for p in tx_side]), np.array([q.xy for q in rx_side]),
-                                     b.chirp, params.max_beat_fraction)
+                                     b.chirp, params.max_beat_fraction, legs)
         valid = iso[key]
         power = np.full(valid.shape, np.nan)
         if valid.any():
