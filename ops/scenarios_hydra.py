@@ -304,7 +304,7 @@ def hydra_fig12_setup3(seed: int, overrides: dict[str, str]) -> SimulatedExperim
 
     Estimates: trashcan at (0, 2.5) (as Fig. 14(b)); grid x in {-2.0, -1.2}
     and {1.2, 2.0}, y in [-1.6, 2.4] every ``grid_step_m`` (default 0.8 m:
-    20 positions), in front of and behind the radar; beam 0 deg.
+    24 positions), in front of and behind the radar; beam 0 deg.
     """
     opts = _common(overrides)
     step = opt_float(overrides, "grid_step_m", 0.8, lo=0.05, hi=10)
