@@ -90,8 +90,10 @@ Interpretations and additions, written down:
   became detections with some of the largest TCRs of the map.  The physical
   IF low-pass (0.9 fs on the AWR complex1x path, as simulated) removes real
   paths that long anyway.  On ``reproduce hydra --quick`` this moved the
-  triple-bounce median from 0.70 to 0.655 m; single and double bounce are
-  unchanged (their paths stay under 24 m on the 8 m grid).  ``None`` switches
+  triple-bounce median from 0.70 to 0.655 m; single and double bounce were
+  unchanged there (with those scenes' anchors within 4.5 m their paths stay
+  under ~25 m on the 8 m grid; a farther anchor can reach the limit in the
+  double bounce too, and the mask applies to every stage).  ``None`` switches
   it off.
 * Merging: detections of one stage closer than ``merge_radius_m`` (default
   0.5 m) are one object (over beams and within a beam).

@@ -111,9 +111,12 @@ Interpretations (the paper does not say)
   position give one peak) drops only by 2 and stays, which removing rings outright
   (``gain = 1``) would lose.  How gain and capture were chosen: on the held-out
   seeds 100-119 of the eight TTW settings (never the reported seeds 0-39), gain
-  in {0.5, 0.75, 1} x capture in {1, 2, 3} sigma_I; 0.5 was the only gain that
-  did not lose people (1 doubled the 3-position p90, 0.75 lost people with a
-  wider capture), and with 0.5 the capture made no difference; the mean
+  in {0.5, 0.75, 1} x capture in {1, 2, 3} sigma_I.  Gain 1 doubled the
+  3-position p90 (0.25 -> 0.56 m); 0.75 was as good as or better than 0.5 with a
+  1 sigma_I capture (5 positions: p90 0.14 against 0.18 m) but degraded with a
+  2-3 sigma_I capture (3 + rotation: p90 0.16 -> 0.28 m, count error 0.28 ->
+  0.42-0.53); with 0.5 the capture radius changed nothing, so 0.5 with 2
+  sigma_I, the setting least sensitive to the choice, was kept; the mean
   person-count error fell from 1.0 / 1.07 / 1.05 / 0.65 to 0.62 / 0.28 / 0.47 /
   0.12 (3 positions, 3 + rotation, 5, 5 + rotation).  Rotation gains most: it
   recovers the rings eq. 4 merged at orientation 0, so the true people explain
