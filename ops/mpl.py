@@ -91,41 +91,39 @@ Interpretations (the paper does not say)
   and recover them (true ranges without a ring within 6 cm: 24 of 237 at 3
   positions without rotation, 2 of 237 with it, seeds 0-19).  A merged ring still
   passes within a few cm of both people, so these recoveries change the product
-  map little; without the explain-away step below the Chamfer distance is
+  map little; without the person selection below the Chamfer distance is
   dominated by ghost estimates where rings of different people from every
   position happen to cross (~1 false estimate per trial in every configuration).
-* Explain-away of ring-crossing ghosts (``explain_gain``, default 0.5;
-  :func:`explain_away`; an extension of eq. 7's "pixels above tau_I", which the
-  issue allows as a documented extraction): eq. 7 peaks not only at the people
-  but wherever one ring of each position crosses, and with 3 collinear positions
-  and 3-5 people such crossings of rings of *different* people can rise above
-  the 99th percentile even with exact rings (two of them in the test
-  ``test_explain_away_removes_ring_crossing_ghosts``).  The estimates above
-  ``tau_I`` are therefore accepted strongest first, and each accepted estimate
-  scales the rings that pass within ``explain_capture_sigma`` (2) ``sigma_I`` of
-  it by ``1 - gain``; a candidate is kept only while its map peak, scaled by the
-  fraction of its eq. 7 intensity the remaining ring weights leave, still
-  reaches ``tau_I``.  This is CLEAN's sequential subtraction (Hogbom 1974)
-  applied to rings.  A ghost made of ``k`` explained rings drops by ``2^-k``; a
-  person sharing one ring with a neighbour (two people at one range from one
-  position give one peak) drops only by 2 and stays, which removing rings outright
-  (``gain = 1``) would lose.  How gain and capture were chosen: on the held-out
-  seeds 100-119 of the eight TTW settings (never the reported seeds 0-39), gain
-  in {0.5, 0.75, 1} x capture in {1, 2, 3} sigma_I.  Gain 1 doubled the
-  3-position p90 (0.25 -> 0.56 m); 0.75 was as good as or better than 0.5 with a
-  1 sigma_I capture (5 positions: p90 0.14 against 0.18 m) but degraded with a
-  2-3 sigma_I capture (3 + rotation: p90 0.16 -> 0.28 m, count error 0.28 ->
-  0.42-0.53); with 0.5 the capture radius changed nothing, so 0.5 with 2
-  sigma_I, the setting least sensitive to the choice, was kept; the mean
-  person-count error fell from 1.0 / 1.07 / 1.05 / 0.65 to 0.62 / 0.28 / 0.47 /
-  0.12 (3 positions, 3 + rotation, 5, 5 + rotation).  Rotation gains most: it
-  recovers the rings eq. 4 merged at orientation 0, so the true people explain
-  every ring and the ghosts lose all of theirs.  On the reported seeds 0-39
-  (``benchmarks/repro_mpl.py --seeds 40``) the person-count error went from
-  1.11 / 1.29 to 0.53 / 0.41 and the 90th-percentile Chamfer from 0.277 / 0.270
-  to 0.219 / 0.213 m (3 positions / with rotation).  ``explain_gain = 0`` gives
-  every estimate above ``tau_I`` (the previous behaviour).  Applied to the
-  ``mpl`` variant; the baseline has no rings and ``mpl-beam`` keeps every estimate.
+* Person selection among the estimates above ``tau_I`` (an extension of eq. 7's
+  "pixels above tau_I", which the issue allows as a documented extraction):
+  eq. 7 peaks not only at the people but wherever one ring of each position
+  crosses, and with 3 collinear positions and 3-5 people such crossings of
+  rings of *different* people rise above the 99th percentile even with exact
+  rings (two of them in ``test_explain_cover_drops_ghosts_and_keeps_a_person_whose_ring_is_shared``).
+  Default ``explain="cover"`` (:func:`explain_cover`): keep the *smallest* set
+  of estimates whose rings (a ring passes through an estimate when the ranges
+  differ by at most ``explain_capture_sigma`` (2) ``sigma_I``) include every ring
+  that any estimate explains, and among those the one of largest summed
+  intensity.  A ghost is made of rings the people already explain, so it adds
+  nothing to the cover; a person sharing a ring with a neighbour still
+  explains their other rings and stays.  ``explain="greedy"``
+  (:func:`explain_away`, the previous default, ``explain_gain`` 0.5): accept
+  estimates strongest first and scale the rings each accepted one lies on by
+  ``1 - gain``, keeping a candidate while its remaining intensity reaches
+  ``tau_I`` (CLEAN's sequential subtraction, Hogbom 1974, applied to rings).
+  Its weakness, seen on simulated scenes with five people within 2 x 1 m: a
+  ghost stronger than the people is accepted first, halves their rings, and
+  two true people then fall under ``tau_I``.  ``explain="none"`` keeps every
+  estimate (the literal eq. 7 reading).  How the rule was chosen: on the
+  held-out seeds 100-119 of the eight TTW settings (never the reported seeds
+  0-39), 90th-percentile Chamfer (3 positions / 3 + rotation / 5 / 5 + rotation,
+  LOS and wall pooled): none 0.252 / 0.219 / 0.184 / 0.127 m, greedy 0.241 /
+  0.125 / 0.184 / 0.074 m, cover 0.273 / 0.085 / 0.172 / 0.055 m (mean over the
+  four 0.146 against 0.156 m; mean person-count error 0.33 / 0.05 / 0.42 / 0.12
+  against 0.62 / 0.28 / 0.47 / 0.12); capture radii 1-3 sigma_I changed the
+  cover's mean p90 by < 5 %, so the existing 2 sigma_I was kept.  Cost: the
+  ``2^n`` subsets of ``n`` candidates (``n`` <= 16 searched exhaustively, a few
+  ms; beyond that a greedy completion) against a map of ~10^5 pixels.
 * Person estimates: eq. 7 defines the estimate as the *set of pixels* above
   ``tau_I``; a detection table needs points.  Default ``extraction="peaks"``:
   every local maximum of ``S`` above ``tau_I`` (at least ``min_separation_m`` =
@@ -164,6 +162,7 @@ from radarflow.ops.detections import AlgorithmResult, Detection
 
 Method = Literal["fast", "exact"]
 Extraction = Literal["regions", "peaks"]
+Explain = Literal["cover", "greedy", "none"]
 SQRT_2PI = float(np.sqrt(2 * np.pi))
 
 
@@ -195,9 +194,13 @@ class MplParams(pydantic.BaseModel, extra="forbid"):
     min_region_px: int = pydantic.Field(1, ge=1, description="smallest connected region kept, pixels")
     extraction: Extraction = pydantic.Field("peaks", description="'regions' or 'peaks' (see extract_people)")
     min_separation_m: float = pydantic.Field(0.3, gt=0, description="'peaks': least distance between two estimates, m")
+    explain: Explain = pydantic.Field(
+        "cover", description="person selection among the 'mpl' estimates above tau_I: 'cover' (the fewest estimates "
+                             "that explain every ring any estimate explains), 'greedy' (sequential explain-away with "
+                             "explain_gain) or 'none' (every estimate)")
     explain_gain: float = pydantic.Field(
-        0.5, ge=0, le=1, description="sequential explain-away of the 'mpl' estimates: each accepted estimate scales the "
-                                     "rings it lies on by (1 - gain); 0: off (every estimate above tau_I is kept)")
+        0.5, ge=0, le=1, description="explain='greedy': each accepted estimate scales the rings it lies on by "
+                                     "(1 - gain); 0: every estimate above tau_I is kept")
     explain_capture_sigma: float = pydantic.Field(
         2.0, gt=0, description="a ring 'passes through' an estimate when their ranges differ by at most this many sigma_I")
     wall_distance_m: float | None = pydantic.Field(
@@ -863,6 +866,101 @@ def explain_away(xy: np.ndarray, score: np.ndarray, tau: float, centres: np.ndar
     return np.asarray(kept, int)
 
 
+def ring_cover_matrix(xy: np.ndarray, centres: np.ndarray, rings: list[np.ndarray], *, capture_m: float,
+                      wall: tuple | None = None) -> np.ndarray:
+    """Which rings pass through which estimates: bool ``(n_estimates, n_rings)``, rings of all positions in order.
+
+    Ring ``j`` of position ``p`` passes through ``x`` when ``| |x - p| - r_pj | <= capture_m`` (with ``wall``,
+    the electrical range of :func:`wall_range` instead of ``|x - p|``).
+
+    Examples
+    --------
+    >>> c = np.array([[-1.0, 0.0], [1.0, 0.0]])
+    >>> ring_cover_matrix(np.array([[0.0, 1.0]]), c, [np.array([1.414, 3.0]), np.array([1.4])], capture_m=0.05)
+    array([[ True, False,  True]])
+    """
+    pts = np.asarray(xy, float).reshape(-1, 2)
+    cols = []
+    for p, c in enumerate(np.asarray(centres, float)):
+        r = np.asarray(rings[p], float).ravel()
+        dx, dy = pts[:, 0] - c[0], pts[:, 1] - c[1]
+        rho = np.hypot(dx, dy) if wall is None else wall_range(dx, dy, c, wall)
+        cols.append(np.abs(rho[:, None] - r[None]) <= capture_m)
+    return np.concatenate(cols, axis=1) if cols else np.zeros((len(pts), 0), bool)
+
+
+MAX_COVER_SEARCH = 16
+
+
+def explain_cover(xy: np.ndarray, score: np.ndarray, centres: np.ndarray, rings: list[np.ndarray], *,
+                  capture_m: float, wall: tuple | None = None, method: Method = "fast") -> np.ndarray:
+    """Person selection by the smallest ring cover (an extension of eq. 7; indices kept, strongest first).
+
+    The candidates are the estimates above ``tau_I`` (:func:`extract_people`).
+    Every ring of eq. 6 is the range of a breathing echo, so the people should
+    explain the rings: the kept set is the *smallest* set of candidates whose
+    rings (:func:`ring_cover_matrix`) include every ring that any candidate
+    explains, and among the smallest such sets the one of largest summed
+    intensity ``score``.  A ring-crossing ghost is made of rings the people
+    already explain, so it adds nothing to a cover and is dropped, however
+    strong its eq. 7 peak; a person who shares a ring with a neighbour (two
+    people at one range from one position give one peak) still explains their
+    other rings and stays.  Occam's razor on the measurements rather than the
+    greedy order of :func:`explain_away`, which accepts a strong ghost first and
+    then loses the people whose rings it used.  Rings that no candidate
+    explains (multipath, clutter) do not count.
+
+    ``method="fast"`` scores all ``2^n`` subsets at once (numpy); ``"exact"``
+    enumerates them by size with :func:`itertools.combinations` (the twin).
+    With more than ``MAX_COVER_SEARCH`` (16) candidates only the 16 strongest
+    are searched and the others are added, strongest first, when they explain
+    a ring the selection leaves unexplained (a greedy completion).
+
+    Examples
+    --------
+    >>> c = np.array([[-1.0, 0.0], [0.0, 0.0], [1.0, 0.0]])
+    >>> people = np.array([[-0.82, 3.55], [-0.81, 2.52], [-0.27, 3.07]])
+    >>> rings = [np.hypot(*(people - q).T) for q in c]
+    >>> ghost = np.array([[0.74, 3.06]])        # near a crossing of rings of three different people
+    >>> cand = np.vstack([ghost, people]); sc = np.array([4.0, 3.0, 2.0, 1.0])
+    >>> explain_cover(cand, sc, c, rings, capture_m=0.1).tolist()
+    [1, 2, 3]
+    """
+    cand = np.asarray(xy, float).reshape(-1, 2)
+    score = np.asarray(score, float).ravel()
+    if len(cand) == 0:
+        return np.zeros(0, int)
+    order = np.argsort(-score, kind="stable")
+    search, rest = order[:MAX_COVER_SEARCH], order[MAX_COVER_SEARCH:]
+    cov = ring_cover_matrix(cand, centres, rings, capture_m=capture_m, wall=wall)
+    m, sc = cov[search], score[search]
+    want = m.any(0)
+    n = len(search)
+    if method == "exact":
+        chosen: tuple[int, ...] = ()
+        for k in range(n + 1):
+            full = [s for s in itertools.combinations(range(n), k) if (m[list(s)].any(0) == want).all()]
+            if full:
+                chosen = max(full, key=lambda s: (sc[list(s)].sum(), -sum(1 << i for i in s)))
+                break
+        pick = np.array(chosen, int)
+    else:
+        subsets = ((np.arange(1 << n)[:, None] >> np.arange(n)[None]) & 1).astype(np.int32)
+        covers = ((subsets @ m.astype(np.int32)) > 0) == want
+        ok = covers.all(1)
+        size = np.where(ok, subsets.sum(1), n + 1)
+        total = np.where(size == size.min(), subsets @ sc, -np.inf)
+        best = int(np.argmax(total))  # equal totals: the lowest binary index, as in the exact twin
+        pick = np.flatnonzero(subsets[best])
+    kept = list(search[pick])
+    explained = cov[kept].any(0) if kept else np.zeros(cov.shape[1], bool)
+    for i in rest:
+        if (cov[i] & ~explained).any():
+            kept.append(int(i))
+            explained |= cov[i]
+    return np.array(sorted(kept, key=lambda i: (-score[i], i)), int)
+
+
 # ----------------------------------------------------------------------------- entry point
 
 REQUIRED_VARS = ("iq", "captured", "frame_valid", "range_offset_m", "bin_length_m", "carrier_hz", "fps_hz",
@@ -1041,15 +1139,21 @@ def _peak_rings(trial: xr.Dataset, sig: xr.DataArray, params: MplParams) -> dict
 
 def _package(maps: dict, x: np.ndarray, y: np.ndarray, centres: np.ndarray,
              params: MplParams, explain: dict | None = None) -> tuple[list[Detection], xr.Dataset]:
-    """Threshold and extract every variant's map (``mpl``: then :func:`explain_away`); build the maps Dataset."""
+    """Threshold and extract every variant's map (``mpl``: then :func:`explain_cover` or :func:`explain_away`);
+    build the maps Dataset."""
     dets, out_vars = [], {}
     for variant, m in maps.items():
         xy, score, tau = extract_people(m, x, y, percentile=params.percentile, mode=params.extraction,
                                         min_region_px=params.min_region_px, min_separation_m=params.min_separation_m)
-        if variant == "mpl" and explain is not None and params.explain_gain > 0:
+        capture = params.explain_capture_sigma * params.sigma_i_m
+        if variant == "mpl" and explain is not None and params.explain == "cover":
+            keep = explain_cover(xy, score, centres, explain["rings"], capture_m=capture, wall=explain["wall"],
+                                 method=params.method)
+            xy, score = xy[keep], score[keep]
+        elif variant == "mpl" and explain is not None and params.explain == "greedy" and params.explain_gain > 0:
             keep = explain_away(xy, score, tau, centres, explain["rings"], sigma=params.sigma_i_m,
-                                min_subset=explain["min_subset"], gain=params.explain_gain,
-                                capture_m=params.explain_capture_sigma * params.sigma_i_m, wall=explain["wall"])
+                                min_subset=explain["min_subset"], gain=params.explain_gain, capture_m=capture,
+                                wall=explain["wall"])
             xy, score = xy[keep], score[keep]
         dets += [Detection(variant, float(a), float(b), float(sc), "intensity") for (a, b), sc in zip(xy, score)]
         unit = "1" if variant == "sigma-superposition" else "m-k (k = subset size; eq. 7 sums k >= n_p)"

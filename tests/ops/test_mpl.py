@@ -15,11 +15,13 @@ from radarflow.ops.mpl import (
     combine_subsets,
     default_min_subset,
     explain_away,
+    explain_cover,
     extract_people,
     mpl_localize,
     peak_set,
     radial_tables,
     range_union,
+    ring_cover_matrix,
     ring_intensity_at,
     ring_map_exact,
     ring_maps,
@@ -225,15 +227,70 @@ def test_explain_away_keeps_a_person_whose_ring_is_shared():
     assert len(explain_away(xy, score, tau, RADARS3, rings, sigma=0.05, min_subset=3, gain=1.0, capture_m=0.1)) == 2
 
 
-def test_explain_away_in_mpl_localize_only_drops_estimates(los5):
+@pytest.mark.parametrize("how", [{"explain": "greedy"}, {"explain": "cover"}])
+def test_explain_in_mpl_localize_only_drops_estimates(los5, how):
     exp, ds = los5
     trial = ds.sel(trial="t000").isel(pose=slice(0, 3))
-    on = mpl_localize(trial, MplParams())
-    off = mpl_localize(trial, MplParams(explain_gain=0.0))
+    on = mpl_localize(trial, MplParams(**how))
+    off = mpl_localize(trial, MplParams(explain="none"))
     kept = {(round(d.x_m, 9), round(d.y_m, 9)) for d in on.by_variant("mpl")}
     assert kept <= {(round(d.x_m, 9), round(d.y_m, 9)) for d in off.by_variant("mpl")}
-    assert on.by_variant("mpl")[0] == off.by_variant("mpl")[0]  # the strongest estimate is always kept
+    if how["explain"] == "greedy":
+        assert on.by_variant("mpl")[0] == off.by_variant("mpl")[0]  # the strongest estimate is always kept
     assert _xy(on, "sigma-superposition").tolist() == _xy(off, "sigma-superposition").tolist()
+    assert MplParams().explain == "cover"
+
+
+def test_ring_cover_matrix_is_the_capture_rule():
+    rng = np.random.default_rng(5)
+    rings = [rng.uniform(1.5, 4.0, k) for k in (3, 0, 2)]
+    pts = rng.uniform([-1.5, 1.0], [1.5, 4.0], (20, 2))
+    m = ring_cover_matrix(pts, RADARS3, rings, capture_m=0.1)
+    want = [[abs(np.hypot(*(x - RADARS3[p])) - r) <= 0.1 for p in range(3) for r in rings[p]] for x in pts]
+    assert m.shape == (20, 5) and m.tolist() == want
+
+
+def test_explain_cover_fast_equals_exact_and_is_a_smallest_cover():
+    rng = np.random.default_rng(11)
+    for _ in range(40):
+        people = rng.uniform([-1.2, 2.0], [1.2, 3.8], (rng.integers(2, 6), 2))
+        rings = [np.hypot(*(people - c).T) + rng.normal(0, 0.02, len(people)) for c in RADARS3]
+        cand = np.vstack([people, rng.uniform([-1.2, 2.0], [1.2, 3.8], (rng.integers(0, 6), 2))])
+        score = rng.uniform(1, 10, len(cand))
+        fast = explain_cover(cand, score, RADARS3, rings, capture_m=0.08)
+        exact = explain_cover(cand, score, RADARS3, rings, capture_m=0.08, method="exact")
+        assert fast.tolist() == exact.tolist()
+        m = ring_cover_matrix(cand, RADARS3, rings, capture_m=0.08)
+        assert (m[fast].any(0) == m.any(0)).all()  # every explainable ring is explained
+        for k in range(len(fast)):  # and no smaller set does it
+            assert not any((m[list(s)].any(0) == m.any(0)).all() for s in itertools.combinations(range(len(cand)), k))
+
+
+def test_explain_cover_drops_ghosts_and_keeps_a_person_whose_ring_is_shared():
+    people = np.array([[-0.82, 3.55], [-0.81, 2.52], [-0.27, 3.07]])
+    rings = [np.hypot(*(people - c).T) for c in RADARS3]
+    xy, score, tau = _candidates(rings)
+    assert len(xy) == 5
+    keep = explain_cover(xy, score, RADARS3, rings, capture_m=0.1)
+    assert chamfer(people, xy[keep]) < 0.02 and len(keep) == 3
+    a, b = np.array([0.0, 2.5]), np.array([0.8, np.sqrt(2.5**2 - 0.8**2)])
+    people = np.array([a, b, [-0.6, 3.4]])
+    rings = [np.hypot(*(people - c).T) for c in RADARS3]
+    rings[1] = np.unique(np.round(rings[1], 9))
+    xy, score, tau = _candidates(rings)
+    keep = explain_cover(xy, score, RADARS3, rings, capture_m=0.1)
+    assert chamfer(people, xy[keep]) < 0.02 and len(keep) == 3
+
+
+def test_explain_cover_beyond_the_search_limit_completes_greedily():
+    """18 people on a line, each with their own rings: the 16 strongest are searched, the last two each explain
+    rings nobody else does and are added; an exact duplicate of a kept estimate is not."""
+    people = np.stack([np.linspace(-1.5, 1.5, 18), np.full(18, 3.0) + 0.2 * np.arange(18)], 1)
+    rings = [np.hypot(*(people - c).T) for c in RADARS3]
+    cand = np.vstack([people, people[:1]])
+    score = np.concatenate([np.arange(18, 0, -1.0), [0.5]])
+    keep = explain_cover(cand, score, RADARS3, rings, capture_m=0.01)
+    assert sorted(keep.tolist()) == list(range(18))
 
 
 # ------------------------------------------------------------------- entry point, simulated physics
