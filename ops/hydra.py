@@ -46,6 +46,21 @@ Interpretations and additions, written down:
   Cells within ``iso_delay_exclusion_m`` (path length, default 0.3 m: the
   half-width of the Hann-windowed range main lobe, 2 c / B, of a 2 GHz
   chirp) of such a contour are excluded.
+* Modelled single-bounce leakage (double bounce, ``leakage_factor``, off by
+  default): a strong object in S1 also lights the double-bounce map next to
+  itself, outside the iso-delay band above (its Hann range sidelobes times
+  the receive pattern; a lone metal trashcan gave a detection 0.4 m from it in
+  every trial of Fig. 12 setup 3).  With ``leakage_factor > 0`` each S1 object
+  is refined off the grid (:func:`refine_peak`), its echo is fitted as a point
+  (:func:`s1_echo_model`) and imaged with eq. 9 at the beam's detections; a
+  detection below ``leakage_factor`` times that predicted power is dropped.
+  Measured on the full Fig. 12 reproduction with ``leakage_factor = 2``:
+  double-bounce precision 0.22 -> 0.30 (setup 3: 53 of 73 false double-bounce
+  detections gone, none of its 20 true ones), double-bounce median unchanged,
+  but the triple-bounce median 1.01 -> 1.13 m, because the removed
+  detections had served as receive anchors of stage 3 whose circles passed
+  near the human by chance.  Left off so the headline figures stay those of
+  the paper's pipeline; ``--param leakage_factor=2`` turns it on.
 * Receive-sidelobe suppression (double bounce): the map resolves angle with
   the receive array only, and the cascade's receive array is sparse
   (SPEC section 1), so a strong double-bounce object repeats at the receive
@@ -117,9 +132,18 @@ import xarray as xr
 from radarflow.ops import metrics as _metrics
 from radarflow.ops.cfar import clutter_map, peaks, tcr_map, threshold_mask
 from radarflow.ops.detections import AlgorithmResult, Detection
-from radarflow.ops.multibounce import Chirp, Elements, PolarGrid, double_bounce, single_bounce_beams, triple_bounce
-from radarflow.ops.range import cell_if_vectors
-from radarflow.schemas.conventions import C, centre_frequency_hz, local_to_global
+from radarflow.ops.multibounce import (
+    Chirp,
+    Elements,
+    PolarGrid,
+    double_bounce,
+    path_lengths,
+    single_bounce,
+    single_bounce_beams,
+    triple_bounce,
+)
+from radarflow.ops.range import cell_if_vectors, window_taps
+from radarflow.schemas.conventions import C, centre_frequency_hz, fmcw_model, local_to_global
 
 VARIANTS: dict[str, int] = {"single-bounce": 1, "double-bounce": 2, "triple-bounce": 3}
 BASELINE = "baseline"
@@ -151,6 +175,9 @@ class HydraParams(pydantic.BaseModel, extra="forbid"):
                                      "of the complex sample rate are not evaluated (they alias); None: off")
     merge_radius_m: float = pydantic.Field(0.5, ge=0)
     rx_sidelobe_factor: float = pydantic.Field(2.0, ge=0)
+    leakage_factor: float = pydantic.Field(
+        0.0, ge=0, description="double bounce: drop a detection whose power is below this factor x the power that "
+                               "the S1 objects' own single-bounce echoes, modelled, give at that cell; 0: off")
     iso_delay_exclusion_m: float = pydantic.Field(0.3, ge=0)
     triple_rx_anchors: Literal["s1+s2", "s2"] = "s1+s2"
     use_background: bool = True
@@ -493,8 +520,84 @@ def _stage_double(ym, beams, elements, grid, cols, params, s1):
         tcrs.append((tcr, power))
         if params.rx_sidelobe_factor > 0:
             d = _rx_sidelobe_filter(d, elements.rx_pos, b.wavelength_m, params.rx_sidelobe_factor)
+        if params.leakage_factor > 0 and d:
+            d = _leakage_filter(d, ym[b.config], b, elements, s1, _illuminated(b, s1, elements.tx_pos,
+                                params.anchor_min_gain_db), params)
         dets += d
     return tcrs, dets
+
+
+def _single_models(xy: np.ndarray, weights: np.ndarray, elements: Elements, chirp: Chirp) -> np.ndarray:
+    """SPEC section 1 IF vectors ``sum_t w_t model_n(|tx_t - q| + |q - rx_r|)`` of unit points ``q``: (Q, R, W)."""
+    lengths = path_lengths(xy, elements)  # (Q, T, R)
+    model = fmcw_model(lengths, chirp.sample_times(), chirp.start_freq_hz, chirp.slope_hz_per_s)  # (Q, T, R, W)
+    return np.einsum("t,qtrn->qrn", np.asarray(weights, complex), model)
+
+
+def refine_peak(y: np.ndarray, weights: np.ndarray, elements: Elements, chirp: Chirp, xy: np.ndarray,
+                range_step_m: float, azimuth_step_deg: float, *, levels: int = 3, n: int = 5) -> np.ndarray:
+    """The point near ``xy`` (local frame) that best fits a point echo, off the grid.
+
+    Maximises the normalised eq. 4 output ``|sigma(q)| / ||m_q||`` (exact twin; the unnormalised map
+    also carries the TX pattern's gain towards ``q``, which pulls its peak off a point by a few tenths of a
+    degree).
+
+    ``levels`` rounds of an ``n x n`` polar search around the current best, each spanning one grid cell
+    (``range_step_m`` x ``azimuth_step_deg``) of the previous round's spacing.
+    """
+    r0, a0 = float(np.hypot(*xy)), float(np.arctan2(xy[1], xy[0]))
+    dr, da = range_step_m, np.deg2rad(azimuth_step_deg)
+    best = (r0, a0)
+    for _ in range(levels):
+        rr, aa = np.meshgrid(best[0] + np.linspace(-dr, dr, n) / 2, best[1] + np.linspace(-da, da, n) / 2, indexing="ij")
+        pts = np.stack([rr * np.cos(aa), rr * np.sin(aa)], -1).reshape(-1, 2)
+        norm = np.sqrt((np.abs(_single_models(pts, weights, elements, chirp)) ** 2).sum(axis=(1, 2)))
+        k = int(np.argmax(np.abs(single_bounce(y, weights, elements, chirp, pts, method="exact")) / norm))
+        best = (float(rr.ravel()[k]), float(aa.ravel()[k]))
+        dr, da = dr / (n - 1) * 2, da / (n - 1) * 2
+    return np.array([best[0] * np.cos(best[1]), best[0] * np.sin(best[1])])
+
+
+def s1_echo_model(y: np.ndarray, weights: np.ndarray, elements: Elements, chirp: Chirp, points: np.ndarray,
+                  taps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The single-bounce echoes of point objects at ``points`` (Q, 2) that best explain ``y`` (R, W).
+
+    Returns ``(alpha, y_model)``: the complex amplitudes that make the eq. 4
+    matched filter of the modelled data ``y_model = taps_n sum_q alpha_q m_q``
+    equal the one of ``y`` at every point (``sigma = G alpha``, ``G_jq =
+    (1/W) sum_rn taps_n m_q conj(m_j)``, least squares), and that model.
+    """
+    m = _single_models(points, weights, elements, chirp)
+    sig = single_bounce(y, weights, elements, chirp, points, method="exact")
+    gram = np.einsum("qrn,jrn->jq", m * taps, m.conj()) / chirp.n_sample
+    alpha = np.linalg.lstsq(gram, sig, rcond=None)[0]
+    return alpha, np.einsum("q,qrn->rn", alpha, m) * taps
+
+
+def _leakage_filter(dets: list[_Det], y: np.ndarray, beam: _Beam, elements: Elements, s1: list[_Det],
+                    anchors: list[_Det], params: HydraParams) -> list[_Det]:
+    """Drop double-bounce detections that the S1 objects' own single-bounce echoes explain.
+
+    The S1 objects are modelled as points at their detected positions: their
+    complex amplitudes are the least-squares fit of the single-bounce matched
+    filter outputs at those points (eq. 4, exact twin) to the modelled echoes,
+    ``sigma = G alpha`` with the Gram matrix ``G`` of the model vectors; the
+    modelled data ``sum_q alpha_q m_q`` is then imaged with the same
+    double-bounce estimator (eq. 9, averaged over the beam's anchors) at the
+    detections.  A detection whose power is below ``leakage_factor`` times
+    that predicted leakage is a range/receive sidelobe of a known object, not
+    a double-bounce path.
+    """
+    if not anchors:
+        return dets
+    taps = window_taps(params.window, beam.chirp.n_sample)
+    q = np.array([refine_peak(y, beam.weights, elements, beam.chirp, a.xy, params.range_step_m,
+                              params.azimuth_step_deg) for a in s1])
+    _, y_model = s1_echo_model(y, beam.weights, elements, beam.chirp, q, taps)
+    xy = np.array([d.xy for d in dets])
+    leak = double_bounce(y_model, beam.weights, elements, beam.chirp, xy, np.array([a.xy for a in anchors]),
+                         method="exact", average=True) ** 2
+    return [d for d, lk in zip(dets, leak) if d.power >= params.leakage_factor * lk]
 
 
 def _stage_triple(ym, beams, elements, grid, params, s1, s2):

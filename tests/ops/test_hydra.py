@@ -203,3 +203,36 @@ def test_cells_whose_beat_aliases_are_not_evaluated():
     assert 0 < aliased.mean() < 0.5
     assert np.isnan(res.maps["power_triple_bounce"].values[aliased]).all()
     assert np.isfinite(off.maps["power_triple_bounce"].values[aliased]).any()
+
+
+def test_leakage_filter_removes_a_lone_objects_own_echo():
+    """A single point in the beam has no double-bounce path, yet its strong echo leaks into the double-bounce
+    map next to it (range and receive sidelobes); the modelled echo of S1 explains that leakage, and a real
+    double-bounce target (Fig. 9's H2) is kept."""
+    lone = make_cell([C1], [0.0], noise=1e-3)
+    assert len(_local(hydra_localize(lone, HydraParams(max_order=2)), "double-bounce")) >= 1
+    assert _local(hydra_localize(lone, HydraParams(max_order=2, leakage_factor=2.0)), "double-bounce") == []
+    cell = make_cell([H1, H2], [-15.0], noise=1e-3)
+    assert _err(hydra_localize(cell, HydraParams(max_order=2, leakage_factor=2.0)), "double-bounce", H2) < 0.3
+
+
+def test_refine_peak_and_echo_model_of_a_point():
+    """Off the 6 cm x 1 deg grid, the refined single-bounce peak lands on the simulated point, and the fitted
+    echo model reproduces its matched-filter output there."""
+    from radarflow.ops.hydra import HydraParams, _beams, refine_peak, s1_echo_model
+    from radarflow.ops.multibounce import Elements, single_bounce
+    from radarflow.ops.range import cell_if_vectors, window_taps
+
+    target = polar(2.53, 3.4)
+    cell = make_cell([target], [0.0], noise=1e-4)
+    p = HydraParams()
+    el = Elements(cell["tx_pos"].transpose("tx", "xy").values, cell["rx_pos"].transpose("rx", "xy").values)
+    b = _beams(cell, p, el)[0]
+    y, _ = cell_if_vectors(cell, window=p.window)
+    start = polar(2.52, 3.0)  # the grid cell a detection would report
+    q = refine_peak(y[b.config], b.weights, el, b.chirp, start, 0.06, 1.0)
+    assert np.hypot(*(q - target)) < 0.01 < np.hypot(*(start - target))
+    alpha, y_model = s1_echo_model(y[b.config], b.weights, el, b.chirp, q[None], window_taps(p.window, b.chirp.n_sample))
+    got = single_bounce(y_model, b.weights, el, b.chirp, q[None], method="exact")
+    want = single_bounce(y[b.config], b.weights, el, b.chirp, q[None], method="exact")
+    np.testing.assert_allclose(got, want, rtol=1e-9)
