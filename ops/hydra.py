@@ -49,14 +49,14 @@ Interpretations and additions, written down:
 * Modelled single-bounce leakage (double bounce, ``leakage_factor``, off by
   default): a strong object in S1 also lights the double-bounce map next to
   itself, outside the iso-delay band above (its Hann range sidelobes times
-  the receive pattern; a lone metal trashcan gave a detection 0.4 m from it in
-  every trial of Fig. 12 setup 3).  With ``leakage_factor > 0`` each S1 object
+  the receive pattern; a lone metal trashcan gave detections about 0.4 m from
+  it, at +-9 deg, in nearly every trial of Fig. 12 setup 3).  With ``leakage_factor > 0`` each S1 object
   is refined off the grid (:func:`refine_peak`), its echo is fitted as a point
   (:func:`s1_echo_model`) and imaged with eq. 9 at the beam's detections; a
   detection below ``leakage_factor`` times that predicted power is dropped.
   Measured on the full Fig. 12 reproduction with ``leakage_factor = 2``:
-  double-bounce precision 0.22 -> 0.30 (setup 3: 53 of 73 false double-bounce
-  detections gone, none of its 20 true ones), double-bounce median unchanged,
+  double-bounce precision 0.22 -> 0.30 (setup 3: 46 of its 53 false double-bounce
+  detections gone, all 20 true ones kept), double-bounce median unchanged,
   but the triple-bounce median 1.01 -> 1.13 m, because the removed
   detections had served as receive anchors of stage 3 whose circles passed
   near the human by chance.  Left off so the headline figures stay those of

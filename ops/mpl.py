@@ -122,8 +122,9 @@ Interpretations (the paper does not say)
   four 0.146 against 0.156 m; mean person-count error 0.33 / 0.05 / 0.42 / 0.12
   against 0.62 / 0.28 / 0.47 / 0.12); capture radii 1-3 sigma_I changed the
   cover's mean p90 by < 5 %, so the existing 2 sigma_I was kept.  Cost: the
-  ``2^n`` subsets of ``n`` candidates (``n`` <= 16 searched exhaustively, a few
-  ms; beyond that a greedy completion) against a map of ~10^5 pixels.
+  ``2^n`` subsets of ``n`` candidates, searched exhaustively up to ``n = 12``
+  (0.6 ms for 8 candidates, 6 ms for 12; the simulated trials had at most 9),
+  the weaker ones beyond that by a greedy completion.
 * Person estimates: eq. 7 defines the estimate as the *set of pixels* above
   ``tau_I``; a detection table needs points.  Default ``extraction="peaks"``:
   every local maximum of ``S`` above ``tau_I`` (at least ``min_separation_m`` =
@@ -889,7 +890,7 @@ def ring_cover_matrix(xy: np.ndarray, centres: np.ndarray, rings: list[np.ndarra
     return np.concatenate(cols, axis=1) if cols else np.zeros((len(pts), 0), bool)
 
 
-MAX_COVER_SEARCH = 16
+MAX_COVER_SEARCH = 12  # 2^12 subsets: ~5 ms; 16 took ~0.1 s
 
 
 def explain_cover(xy: np.ndarray, score: np.ndarray, centres: np.ndarray, rings: list[np.ndarray], *,
@@ -912,7 +913,7 @@ def explain_cover(xy: np.ndarray, score: np.ndarray, centres: np.ndarray, rings:
 
     ``method="fast"`` scores all ``2^n`` subsets at once (numpy); ``"exact"``
     enumerates them by size with :func:`itertools.combinations` (the twin).
-    With more than ``MAX_COVER_SEARCH`` (16) candidates only the 16 strongest
+    With more than ``MAX_COVER_SEARCH`` (12) candidates only the 12 strongest
     are searched and the others are added, strongest first, when they explain
     a ring the selection leaves unexplained (a greedy completion).
 

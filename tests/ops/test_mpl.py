@@ -283,7 +283,7 @@ def test_explain_cover_drops_ghosts_and_keeps_a_person_whose_ring_is_shared():
 
 
 def test_explain_cover_beyond_the_search_limit_completes_greedily():
-    """18 people on a line, each with their own rings: the 16 strongest are searched, the last two each explain
+    """18 people on a line, each with their own rings: the 12 strongest are searched, the other six each explain
     rings nobody else does and are added; an exact duplicate of a kept estimate is not."""
     people = np.stack([np.linspace(-1.5, 1.5, 18), np.full(18, 3.0) + 0.2 * np.arange(18)], 1)
     rings = [np.hypot(*(people - c).T) for c in RADARS3]
