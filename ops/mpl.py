@@ -123,7 +123,7 @@ Interpretations (the paper does not say)
   against 0.62 / 0.28 / 0.47 / 0.12); capture radii 1-3 sigma_I changed the
   cover's mean p90 by < 5 %, so the existing 2 sigma_I was kept.  Cost: the
   ``2^n`` subsets of ``n`` candidates, searched exhaustively up to ``n = 12``
-  (0.6 ms for 8 candidates, 6 ms for 12; the simulated trials had at most 9),
+  (0.6 ms for 8 candidates, 6 ms for 12; the simulated trials had at most 10),
   the weaker ones beyond that by a greedy completion.
 * Person estimates: eq. 7 defines the estimate as the *set of pixels* above
   ``tau_I``; a detection table needs points.  Default ``extraction="peaks"``:
