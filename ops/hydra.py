@@ -137,13 +137,14 @@ from radarflow.ops.multibounce import (
     Elements,
     PolarGrid,
     double_bounce,
+    model_vectors,
     path_lengths,
     single_bounce,
     single_bounce_beams,
     triple_bounce,
 )
 from radarflow.ops.range import cell_if_vectors, window_taps
-from radarflow.schemas.conventions import C, centre_frequency_hz, fmcw_model, local_to_global
+from radarflow.schemas.conventions import C, centre_frequency_hz, local_to_global
 
 VARIANTS: dict[str, int] = {"single-bounce": 1, "double-bounce": 2, "triple-bounce": 3}
 BASELINE = "baseline"
@@ -514,24 +515,21 @@ def _stage_double(ym, beams, elements, grid, cols, params, s1):
                                 np.array([a.xy for a in anchors]), method=params.method,
                                 upsample=params.upsample, average=True)
             power[valid] = mag**2
-        done.append((b, power, valid))
-    found = _detect([(np.nan_to_num(p), v) for _, p, v in done], params, params.fov_deg >= 180, grid, cols)
-    for (b, power, _), (tcr, d) in zip(done, found):
+        done.append((b, power, valid, anchors))
+    found = _detect([(np.nan_to_num(p), v) for _, p, v, _ in done], params, params.fov_deg >= 180, grid, cols)
+    for (b, power, _, anchors), (tcr, d) in zip(done, found):
         tcrs.append((tcr, power))
         if params.rx_sidelobe_factor > 0:
             d = _rx_sidelobe_filter(d, elements.rx_pos, b.wavelength_m, params.rx_sidelobe_factor)
         if params.leakage_factor > 0 and d:
-            d = _leakage_filter(d, ym[b.config], b, elements, s1, _illuminated(b, s1, elements.tx_pos,
-                                params.anchor_min_gain_db), params)
+            d = _leakage_filter(d, ym[b.config], b, elements, s1, anchors, params)
         dets += d
     return tcrs, dets
 
 
 def _single_models(xy: np.ndarray, weights: np.ndarray, elements: Elements, chirp: Chirp) -> np.ndarray:
-    """SPEC section 1 IF vectors ``sum_t w_t model_n(|tx_t - q| + |q - rx_r|)`` of unit points ``q``: (Q, R, W)."""
-    lengths = path_lengths(xy, elements)  # (Q, T, R)
-    model = fmcw_model(lengths, chirp.sample_times(), chirp.start_freq_hz, chirp.slope_hz_per_s)  # (Q, T, R, W)
-    return np.einsum("t,qtrn->qrn", np.asarray(weights, complex), model)
+    """SPEC section 1 IF vectors of unit point echoes at ``xy`` (Q, 2): (Q, R, W)."""
+    return model_vectors(path_lengths(xy, elements), weights, chirp)
 
 
 def refine_peak(y: np.ndarray, weights: np.ndarray, elements: Elements, chirp: Chirp, xy: np.ndarray,
@@ -588,8 +586,6 @@ def _leakage_filter(dets: list[_Det], y: np.ndarray, beam: _Beam, elements: Elem
     that predicted leakage is a range/receive sidelobe of a known object, not
     a double-bounce path.
     """
-    if not anchors:
-        return dets
     taps = window_taps(params.window, beam.chirp.n_sample)
     q = np.array([refine_peak(y, beam.weights, elements, beam.chirp, a.xy, params.range_step_m,
                               params.azimuth_step_deg) for a in s1])

@@ -860,10 +860,9 @@ def explain_away(xy: np.ndarray, score: np.ndarray, tau: float, centres: np.ndar
             break
         k = left.pop(i)
         kept.append(k)
-        for p, c in enumerate(np.asarray(centres, float)):
-            dx, dy = np.array([cand[k, 0] - c[0]]), np.array([cand[k, 1] - c[1]])
-            rho = float((np.hypot(dx, dy) if wall is None else wall_range(dx, dy, c, wall))[0])
-            weights[p][np.abs(rho - np.ravel(rings[p])) <= capture_m] *= 1.0 - gain
+        hit = ring_cover_matrix(cand[k], centres, rings, capture_m=capture_m, wall=wall)[0]
+        for p, h in enumerate(np.split(hit, np.cumsum([len(w) for w in weights])[:-1])):
+            weights[p][h] *= 1.0 - gain
     return np.asarray(kept, int)
 
 
@@ -890,7 +889,7 @@ def ring_cover_matrix(xy: np.ndarray, centres: np.ndarray, rings: list[np.ndarra
     return np.concatenate(cols, axis=1) if cols else np.zeros((len(pts), 0), bool)
 
 
-MAX_COVER_SEARCH = 12  # 2^12 subsets: ~5 ms; 16 took ~0.1 s
+MAX_COVER_SEARCH = 12  # 2^12 subsets: ~6 ms; 2^16 took ~0.13 s
 
 
 def explain_cover(xy: np.ndarray, score: np.ndarray, centres: np.ndarray, rings: list[np.ndarray], *,

@@ -174,6 +174,16 @@ def path_lengths(points: np.ndarray, elements: Elements, *, tx_anchor: np.ndarra
     return lt[:, :, None] + lr[:, None, :]
 
 
+def model_vectors(lengths: np.ndarray, tx_weights: np.ndarray, chirp: Chirp) -> np.ndarray:
+    """SPEC section 1 IF vectors ``sum_t w_t model_n(L[p, t, r])`` of paths ``lengths`` (P, T, R), m: (P, R, W).
+
+    The model the matched filters correlate with (:func:`matched_filter_numpy`), and the forward model of
+    a unit point echo when ``lengths`` come from :func:`path_lengths`.
+    """
+    model = fmcw_model(np.asarray(lengths, float), chirp.sample_times(), chirp.start_freq_hz, chirp.slope_hz_per_s)
+    return np.einsum("t,ptrn->prn", np.asarray(tx_weights, complex), model)
+
+
 def matched_filter_numpy(y: np.ndarray, tx_weights: np.ndarray, chirp: Chirp, lengths: np.ndarray,
                          *, tile: int = 256) -> np.ndarray:
     """The straightforward numpy evaluation of the SPEC section 1 sum (reference).
@@ -183,12 +193,9 @@ def matched_filter_numpy(y: np.ndarray, tx_weights: np.ndarray, chirp: Chirp, le
     built from :func:`radarflow.schemas.conventions.fmcw_model`.
     """
     lengths = np.asarray(lengths, float)
-    w = np.asarray(tx_weights, complex)
-    t_n = chirp.sample_times()
     out = np.empty(lengths.shape[0], complex)
     for s in range(0, lengths.shape[0], tile):
-        model = fmcw_model(lengths[s:s + tile], t_n, chirp.start_freq_hz, chirp.slope_hz_per_s)  # (p,T,R,W)
-        combined = np.einsum("t,ptrn->prn", w, model)
+        combined = model_vectors(lengths[s:s + tile], tx_weights, chirp)  # (p, R, W)
         out[s:s + tile] = np.einsum("rn,prn->p", y, combined.conj()) / chirp.n_sample
     return out
 
