@@ -188,25 +188,32 @@ def _fig17_key(store: Store, exp: str) -> tuple[str, int, float] | None:
 
 
 def _fig17(store: Store, rows: list[tuple]) -> list[dict]:
-    """Fig. 17(b)-(c): Hydra's error (all orders) over the 18 human positions, by reflector count and sweep."""
+    """Fig. 17(b)-(c): Hydra's error over the 18 human positions, by reflector count and sweep.
+
+    Section 5.4 processes only up to double bounce ("for ease of evaluation"),
+    so the paper's figure is the ``double-bounce`` variant (orders <= 2); the
+    rows for all three orders (``triple-bounce``) follow it.
+    """
     groups: dict[tuple, list[float]] = {}
     for exp, _trial, variant, _tid, val in rows:
-        if exp.startswith("hydra-fig17") and variant == "triple-bounce":
+        if exp.startswith("hydra-fig17") and variant in ("double-bounce", "triple-bounce"):
             key = _fig17_key(store, exp)
             if key:
-                groups.setdefault(key, []).append(val)
+                groups.setdefault((variant, *key), []).append(val)
     out = []
-    for layout, what, paper in (("count", "reflectors", "Fig. 17(b): error falls with more reflectors"),
-                                ("sweep", "sweep", "Fig. 17(c): error falls with a wider sweep")):
-        g = sorted((k, v) for k, v in groups.items() if k[0] == layout)
-        for (_, n, half), vals in g:
-            label = f"{n} reflectors" if layout == "count" else f"sweep +-{half:g} deg"
-            out.append(_row(f"fig17 median error, {label}", bootstrap_ci(vals), paper, "m", "fig17"))
-        if len(g) >= 2:
-            (k_lo, v_lo), (k_hi, v_hi) = g[0], g[-1]
-            lo = f"{k_lo[1]}" if layout == "count" else f"+-{k_lo[2]:g}"
-            hi = f"{k_hi[1]}" if layout == "count" else f"+-{k_hi[2]:g}"
-            out.append(_row(f"fig17 median error {what} {lo} / {hi}", ratio_ci(v_lo, v_hi), paper + " (target > 1)"))
+    for variant, tag in (("double-bounce", "orders <= 2, as the paper"), ("triple-bounce", "orders <= 3")):
+        for layout, what, paper in (("count", "reflectors", "Fig. 17(b): error falls with more reflectors"),
+                                    ("sweep", "sweep", "Fig. 17(c): error falls with a wider sweep")):
+            g = sorted((k[1:], v) for k, v in groups.items() if k[0] == variant and k[1] == layout)
+            for (_, n, half), vals in g:
+                label = f"{n} reflectors" if layout == "count" else f"sweep +-{half:g} deg"
+                out.append(_row(f"fig17 median error ({tag}), {label}", bootstrap_ci(vals), paper, "m", "fig17"))
+            if len(g) >= 2:
+                (k_lo, v_lo), (k_hi, v_hi) = g[0], g[-1]
+                lo = f"{k_lo[1]}" if layout == "count" else f"+-{k_lo[2]:g}"
+                hi = f"{k_hi[1]}" if layout == "count" else f"+-{k_hi[2]:g}"
+                out.append(_row(f"fig17 median error ({tag}) {what} {lo} / {hi}", ratio_ci(v_lo, v_hi),
+                                paper + " (target > 1)"))
     return out
 
 
