@@ -146,7 +146,7 @@ def analyse_hydra(store: Store, sweep_id: str) -> list[dict]:
     for k, vals in special.items():
         if vals:
             out.append(_row(f"{k} error", bootstrap_ci(vals, np.median), "found within 0.3 m", "m"))
-    out += _fig17(store, rows)
+    out += fig17_rows(rows, {e: _fig17_key(store, e) for e in {r[0] for r in rows if r[0].startswith("hydra-fig17")}})
     out += _fig16_power_law(store, {r[0] for r in rows if r[0].startswith("hydra-fig14")})
     return out
 
@@ -187,8 +187,11 @@ def _fig17_key(store: Store, exp: str) -> tuple[str, int, float] | None:
     return (m.group(1), int(m.group(2)), float(m.group(3))) if m else None
 
 
-def _fig17(store: Store, rows: list[tuple]) -> list[dict]:
+def fig17_rows(rows: list[tuple], keys: dict[str, tuple[str, int, float] | None]) -> list[dict]:
     """Fig. 17(b)-(c): Hydra's error over the 18 human positions, by reflector count and sweep.
+
+    ``rows`` are ``(experiment, trial, variant, target_id, error)``; ``keys``
+    maps each Fig. 17 experiment to ``(layout, reflectors, sweep half-width)``.
 
     Section 5.4 processes only up to double bounce ("for ease of evaluation"),
     so the paper's figure is the ``double-bounce`` variant (orders <= 2); the
@@ -197,7 +200,7 @@ def _fig17(store: Store, rows: list[tuple]) -> list[dict]:
     groups: dict[tuple, list[float]] = {}
     for exp, _trial, variant, _tid, val in rows:
         if exp.startswith("hydra-fig17") and variant in ("double-bounce", "triple-bounce"):
-            key = _fig17_key(store, exp)
+            key = keys.get(exp)
             if key:
                 groups.setdefault((variant, *key), []).append(val)
     out = []
