@@ -17,8 +17,9 @@ def bootstrap_ci(
 ) -> tuple[float, float, float]:
     """``(estimate, low, high)``: the statistic and its percentile bootstrap interval.
 
-    Resamples ``values`` with replacement ``n_boot`` times (seeded, so tables are
-    reproducible).  NaN for an empty input.
+    Resamples ``values`` with replacement ``n_boot`` times (seeded, and on the
+    sorted values, so a table does not depend on the order its rows were
+    read in; ``stat`` must not depend on order either).  NaN for an empty input.
 
     Examples
     --------
@@ -27,7 +28,7 @@ def bootstrap_ci(
     True
     """
     v = np.asarray(values, float)
-    v = v[np.isfinite(v)]
+    v = np.sort(v[np.isfinite(v)])
     if v.size == 0:
         return (float("nan"),) * 3
     rng = np.random.default_rng(seed)
@@ -44,9 +45,9 @@ def p90(v: np.ndarray) -> float:
 def ratio_ci(
     num: np.ndarray, den: np.ndarray, stat: Callable[[np.ndarray], float] = np.median, *, n_boot: int = 2000, seed: int = 0
 ) -> tuple[float, float, float]:
-    """``stat(num) / stat(den)`` with an interval from resampling both sets independently."""
+    """``stat(num) / stat(den)`` with an interval from resampling both (sorted) sets independently."""
     a, b = np.asarray(num, float), np.asarray(den, float)
-    a, b = a[np.isfinite(a)], b[np.isfinite(b)]
+    a, b = np.sort(a[np.isfinite(a)]), np.sort(b[np.isfinite(b)])
     if a.size == 0 or b.size == 0:
         return (float("nan"),) * 3
     rng = np.random.default_rng(seed)
