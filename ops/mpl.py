@@ -125,20 +125,23 @@ Interpretations (the paper does not say)
   ``2^n`` subsets of ``n`` candidates, searched exhaustively up to ``n = 12``
   (0.6 ms for 8 candidates, 6 ms for 12; the simulated trials had at most 10),
   the weaker ones beyond that by a greedy completion.
-* Relative intensity gate (extension, ``min_score_rel``, off by default): the
-  ``mpl`` estimates below this fraction of the strongest one are dropped before
-  the person selection.  With 5 positions eq. 7 sums 6 products at a person
+* Relative intensity gate (extension, ``min_score_rel``, default 0.02; 0 is
+  off): the ``mpl`` estimates below this fraction of the strongest one (17 dB
+  down) are dropped before the person selection, as ``peak_rel_max`` does for
+  the range-profile peaks.  With 5 positions eq. 7 sums 6 products at a person
   every position sees but a single one where only 4 rings cross, so the map's
-  range of intensities is wide, and the cover keeps faint estimates (1-5 % of
-  the strongest) that explain one multipath ring each: on the held-out seeds
-  100-119 the 5-position person count was 0.23 too high on average.  Measured
-  on the saved candidates of the held-out seeds with the cover, p90 Chamfer (3
+  intensities span a wide range, and the cover kept faint estimates (1-5 % of
+  the strongest) that each explain one multipath ring: on the held-out seeds
+  100-119 the 5-position person count was 0.23 too high on average.  Chosen on
+  the saved candidates of the held-out seeds, with the cover, p90 Chamfer (3
   positions / 3 + rotation / 5 / 5 + rotation): off 0.273 / 0.085 / 0.172 /
   0.055 m, 0.01 0.253 / 0.085 / 0.134 / 0.040 m, 0.02 0.253 / 0.085 / 0.123 /
-  0.038 m; 5-position count bias +0.23 -> -0.07.  On the report seeds 0-39 with
-  0.02: 0.222 / 0.137 / 0.124 / 0.074 m against 0.195 / 0.137 / 0.160 / 0.086 m
-  (3 positions worse: it drops faint true people there), wall / LOS 1.06x ->
-  1.26x.  Mixed on the report seeds, so it stays off.
+  0.038 m, 0.05 0.253 / 0.085 / 0.228 / 0.038 m; the 5-position count bias went
+  from +0.23 to -0.07.  On the report seeds 0-39 (``benchmarks/repro_mpl.py``)
+  0.02 gives 0.222 / 0.137 / 0.124 / 0.074 m against 0.195 / 0.137 / 0.160 /
+  0.086 m without it: 5 positions better, 3 positions worse (it drops a faint
+  true person there now and then), the mean of the four 0.139 against 0.145 m;
+  wall / LOS 1.26x against 1.06x.  It applies whatever ``explain`` is.
 * Person estimates: eq. 7 defines the estimate as the *set of pixels* above
   ``tau_I``; a detection table needs points.  Default ``extraction="peaks"``:
   every local maximum of ``S`` above ``tau_I`` (at least ``min_separation_m`` =
@@ -219,8 +222,8 @@ class MplParams(pydantic.BaseModel, extra="forbid"):
     explain_capture_sigma: float = pydantic.Field(
         2.0, gt=0, description="a ring 'passes through' an estimate when their ranges differ by at most this many sigma_I")
     min_score_rel: float = pydantic.Field(
-        0.0, ge=0, lt=1, description="'mpl' estimates below this fraction of the strongest one's intensity are dropped "
-                                     "before the person selection (extension, off by default; see the module notes)")
+        0.02, ge=0, lt=1, description="'mpl' estimates below this fraction of the strongest one's intensity are dropped "
+                                      "before the person selection (extension; 0: off; see the module notes)")
     wall_distance_m: float | None = pydantic.Field(
         None, description="known wall (extension): its front face is the plane u . x = this (global frame, m), u the "
                           "unit vector of wall_normal_deg; None: no wall compensation (the paper)")

@@ -244,14 +244,14 @@ def test_explain_in_mpl_localize_only_drops_estimates(los5, how):
 def test_relative_intensity_gate_drops_only_faint_estimates(los5):
     exp, ds = los5
     trial = ds.sel(trial="t000").isel(pose=slice(0, 3))
-    off = mpl_localize(trial, MplParams(explain="none"))
+    off = mpl_localize(trial, MplParams(explain="none", min_score_rel=0.0))
     scores = np.array([d.score for d in off.by_variant("mpl")])
     rel = float(np.sort(scores)[len(scores) // 2] / scores.max()) * 1.0001  # drops the weaker half or so
     gated = mpl_localize(trial, MplParams(explain="none", min_score_rel=rel))
     want = [(d.x_m, d.y_m) for d in off.by_variant("mpl") if d.score >= rel * scores.max()]
     assert [(d.x_m, d.y_m) for d in gated.by_variant("mpl")] == want and 0 < len(want) < len(scores)
     assert _xy(gated, "sigma-superposition").tolist() == _xy(off, "sigma-superposition").tolist()
-    assert MplParams().min_score_rel == 0.0
+    assert MplParams().min_score_rel == 0.02
 
 
 def test_ring_cover_matrix_is_the_capture_rule():
