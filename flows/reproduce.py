@@ -10,6 +10,7 @@ written to ``<store>/results/reproduce/<algorithm>[-quick].json``.
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 from typing import Any
 
@@ -146,8 +147,68 @@ def analyse_hydra(store: Store, sweep_id: str) -> list[dict]:
     for k, vals in special.items():
         if vals:
             out.append(_row(f"{k} error", bootstrap_ci(vals, np.median), "found within 0.3 m", "m"))
+    out += fig12_geometry_rows(rows, _fig12_geometry(store, flags))
     out += fig17_rows(rows, {e: _fig17_key(store, e) for e in {r[0] for r in rows if r[0].startswith("hydra-fig17")}})
     out += _fig16_power_law(store, {r[0] for r in rows if r[0].startswith("hydra-fig14")})
+    return out
+
+
+FIG12_FOUND_M = 0.5  # "found": Fig. 13(a)-(c) colour the grid by sub-0.5 m error
+
+
+def _fig12_geometry(store: Store, flags: dict[str, dict]) -> dict[tuple[str, str, str], tuple[int, float]]:
+    """``(experiment, trial, target) -> (setup, azimuth of the target in the radar's frame, deg)`` for Fig. 12."""
+    out = {}
+    for exp, objs in flags.items():
+        m = re.match(r"hydra-fig12-setup(\d)", exp)
+        if not m:
+            continue
+        ds = store.open(exp)
+        xy = np.asarray(ds["pose_xy"].values, float).reshape(-1, 2)[0]
+        yaw = float(np.asarray(ds["pose_yaw_deg"].values, float).ravel()[0])
+        for (trial, tid), o in objs.items():
+            if o.get("beyond_fov"):
+                az = np.degrees(np.arctan2(o["y"] - xy[1], o["x"] - xy[0])) - yaw
+                out[(exp, trial, tid)] = (int(m.group(1)), float((az + 180.0) % 360.0 - 180.0))
+    return out
+
+
+def fig12_geometry_rows(rows: list[tuple], geometry: dict[tuple[str, str, str], tuple[int, float]]) -> list[dict]:
+    """Fig. 12 errors split by where the human stands, so that a reader sees where each order can work.
+
+    ``rows`` are ``(experiment, trial, variant, target_id, error)``; ``geometry``
+    maps the beyond-FoV targets to ``(setup, azimuth in the radar frame)``.
+    Groups: setups 1 and 2 (around the corner: no direct leg between the human
+    and the radar, so no double-bounce path), and setup 3 split into *in front*
+    (|azimuth| < 80 deg: radar -> trashcan -> human -> radar exists), *beside*
+    (80-100 deg: the human's return arrives at endfire, through the element
+    pattern's floor) and *behind* (> 100 deg: only the triple bounce via the
+    trashcan, whose one anchor pair gives a circle, section 4.2).  Per group:
+    the median error per order and the fraction found within 0.5 m.
+    """
+    groups: dict[tuple[str, str], list[float]] = {}
+    for exp, trial, variant, tid, val in rows:
+        g = geometry.get((exp, trial, tid))
+        if g is None or variant not in ("single-bounce", "double-bounce", "triple-bounce"):
+            continue
+        setup, az = g
+        if setup != 3:
+            where = f"setup {setup}, around the corner"
+        else:
+            where = "setup 3, " + ("in front" if abs(az) < 80 else "beside" if abs(az) <= 100 else "behind")
+        groups.setdefault((where, variant), []).append(val)
+    out = []
+    for where in sorted({w for w, _ in groups}):
+        for v in ("single-bounce", "double-bounce", "triple-bounce"):
+            vals = groups.get((where, v))
+            if not vals:
+                continue
+            n = len(vals)
+            out.append(_row(f"fig12 {where} (n={n}): median error, {v}", bootstrap_ci(vals), "", "m", "fig12"))
+            if v != "single-bounce":
+                found = [float(x < FIG12_FOUND_M) for x in vals]
+                out.append(_row(f"fig12 {where} (n={n}): found within 0.5 m, {v}", bootstrap_ci(found, np.mean),
+                                "Fig. 13(a)-(c): sub-0.5 m in more grid locations"))
     return out
 
 
@@ -181,8 +242,6 @@ def _strict_precision(store: Store, sweep_id: str) -> dict[str, list[float]]:
 
 
 def _fig17_key(store: Store, exp: str) -> tuple[str, int, float] | None:
-    import re
-
     m = re.search(r"Fig\. 17 \((\w+)\): (\d+) reflectors, sweep \+-([\d.]+) deg", store.open(exp).attrs.get("description", ""))
     return (m.group(1), int(m.group(2)), float(m.group(3))) if m else None
 

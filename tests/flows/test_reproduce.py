@@ -1,10 +1,10 @@
-"""``reproduce hydra``'s Fig. 17 rows: the paper's double-bounce-only figure and the all-orders one, kept apart."""
+"""``reproduce hydra``'s table rows: Fig. 17 (double-bounce-only and all orders kept apart) and the Fig. 12 split by geometry."""
 
 from __future__ import annotations
 
 import pytest
 
-from radarflow.flows.reproduce import fig17_rows
+from radarflow.flows.reproduce import fig12_geometry_rows, fig17_rows
 
 
 def test_fig17_rows_keep_double_and_triple_bounce_apart():
@@ -24,3 +24,29 @@ def test_fig17_rows_keep_double_and_triple_bounce_apart():
     assert out["fig17 median error (orders <= 2, as the paper), sweep +-10 deg"] == pytest.approx(1.0)
     assert not any("sweep +-10 / " in q for q in out)  # one sweep width: no ratio
     assert len(out) == 2 * (2 + 1 + 1)
+
+
+def test_fig12_geometry_rows_split_by_where_the_human_stands():
+    geometry = {("hydra-fig12-setup3-s0", "t0", "human"): (3, 30.0),    # in front
+                ("hydra-fig12-setup3-s0", "t1", "human"): (3, -90.0),   # beside (endfire)
+                ("hydra-fig12-setup3-s0", "t2", "human"): (3, 140.0),   # behind
+                ("hydra-fig12-setup1-s0", "t0", "human"): (1, 60.0)}    # around the corner
+    rows = [("hydra-fig12-setup3-s0", "t0", "single-bounce", "human", 2.0),
+            ("hydra-fig12-setup3-s0", "t0", "double-bounce", "human", 0.2),
+            ("hydra-fig12-setup3-s0", "t1", "double-bounce", "human", 2.5),
+            ("hydra-fig12-setup3-s0", "t2", "triple-bounce", "human", 0.7),
+            ("hydra-fig12-setup1-s0", "t0", "triple-bounce", "human", 0.4),
+            ("hydra-fig12-setup1-s0", "t0", "baseline", "human", 9.0),        # not an order: left out
+            ("hydra-fig12-setup3-s0", "t0", "double-bounce", "trashcan", 0.0)]  # not a beyond-FoV target
+    out = {r["quantity"]: r["value"] for r in fig12_geometry_rows(rows, geometry)}
+    assert out == {
+        "fig12 setup 3, in front (n=1): median error, single-bounce": pytest.approx(2.0),
+        "fig12 setup 3, in front (n=1): median error, double-bounce": pytest.approx(0.2),
+        "fig12 setup 3, in front (n=1): found within 0.5 m, double-bounce": 1.0,
+        "fig12 setup 3, beside (n=1): median error, double-bounce": pytest.approx(2.5),
+        "fig12 setup 3, beside (n=1): found within 0.5 m, double-bounce": 0.0,
+        "fig12 setup 3, behind (n=1): median error, triple-bounce": pytest.approx(0.7),
+        "fig12 setup 3, behind (n=1): found within 0.5 m, triple-bounce": 0.0,
+        "fig12 setup 1, around the corner (n=1): median error, triple-bounce": pytest.approx(0.4),
+        "fig12 setup 1, around the corner (n=1): found within 0.5 m, triple-bounce": 1.0,
+    }
