@@ -207,7 +207,7 @@ def fig12_geometry_rows(rows: list[tuple], geometry: dict[tuple[str, str, str], 
             out.append(_row(f"fig12 {where} (n={n}): median error, {v}", bootstrap_ci(vals), "", "m", "fig12"))
             if v != "single-bounce":
                 found = [float(x < FIG12_FOUND_M) for x in vals]
-                out.append(_row(f"fig12 {where} (n={n}): found within 0.5 m, {v}", bootstrap_ci(found, np.mean),
+                out.append(_row(f"fig12 {where} (n={n}): found within {FIG12_FOUND_M:g} m, {v}", bootstrap_ci(found, np.mean),
                                 "Fig. 13(a)-(c): sub-0.5 m in more grid locations"))
     return out
 
