@@ -21,6 +21,7 @@ import yaml
 from radarflow.catalog import results as rs
 from radarflow.catalog.store import Store
 from radarflow.ops.stats import bootstrap_ci, p90, ratio_ci
+from radarflow.schemas.conventions import global_to_local
 
 
 def _plan(alg: str, quick: bool) -> dict:
@@ -168,8 +169,8 @@ def _fig12_geometry(store: Store, flags: dict[str, dict]) -> dict[tuple[str, str
         yaw = float(np.asarray(ds["pose_yaw_deg"].values, float).ravel()[0])
         for (trial, tid), o in objs.items():
             if o.get("beyond_fov"):
-                az = np.degrees(np.arctan2(o["y"] - xy[1], o["x"] - xy[0])) - yaw
-                out[(exp, trial, tid)] = (int(m.group(1)), float((az + 180.0) % 360.0 - 180.0))
+                local = global_to_local(np.array([[o["x"], o["y"]]], float), xy, yaw)[0]
+                out[(exp, trial, tid)] = (int(m.group(1)), float(np.degrees(np.arctan2(local[1], local[0]))))
     return out
 
 
@@ -297,7 +298,6 @@ def _fig16_power_law(store: Store, experiments: set[str]) -> list[dict]:
     """
     from radarflow.ops.multibounce import Chirp, Elements, double_bounce
     from radarflow.ops.range import cell_if_vectors
-    from radarflow.schemas.conventions import global_to_local
 
     out = []
     for exp in sorted(experiments):
