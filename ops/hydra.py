@@ -11,10 +11,11 @@ Pipeline (per TX configuration = transmit beam ``w_TX``; section 4.3.7):
    each other in azimuth only the nearest in range is kept.
 2. **Double bounce** (4.3.2): ``(1/|S1|) sum_{p in S1} |sigma_{p;p'}|`` from
    eq. (9) over +-``fov_deg``; ``p'`` is excluded within
-   ``exclusion_radius_m`` of every S1 point and inside the beam's TX main
+   ``exclusion_radius_m`` of every S1 point and inside the radar's TX main
    lobe (from the first nulls of the beam pattern, plus
-   ``mainlobe_margin_deg``).  Excluded cells are not evaluated and are left
-   out of the CFAR training cells.
+   ``mainlobe_margin_deg``; for a beam sweep, the whole swept sector by
+   default, see ``mainlobe_scope`` below).  Excluded cells are not evaluated
+   and are left out of the CFAR training cells.
 3. **Triple bounce** (4.3.3): ``(1/|S1 x S2'|) sum |sigma_{p;p'';p'}|`` from
    eq. (10) over 360 deg; ``p''`` excluded near S1 and S2.
 4. The detection set of every stage is the union over beams (detections
@@ -33,6 +34,24 @@ Interpretations and additions, written down:
   radar -> C1 -> C3 -> C1 -> radar (``p' = p``, allowed by eq. 8's note),
   which ``S1 x S2`` alone would not contain; ``"s2"`` gives the literal
   ``S1 x S2``.
+* Main lobe of a beam-swept capture (``mainlobe_scope``): 4.3.2 keeps
+  ``p'`` "outside the radar's transmit main-lobe", and 4.3.7 runs every
+  stage per beam.  With ``"sweep"`` (the default) the excluded main lobe is
+  the swept sector, from the lowest first null to the highest over the
+  sweep's beams (the paper's Theta, an interval): the double-bounce stage
+  is for the objects beyond the radar's field of view, and every cell inside
+  the sector is lit by some beam's main lobe, so an object there is stage 1's
+  to find.  ``"beam"`` excludes only each beam's own lobe, the literal
+  per-beam reading; a one-beam capture is the same either way.  Why
+  ``"sweep"`` is the default (measured, full Fig. 12 reproduction): in the
+  per-beam reading the reflectors that one beam lights become double-bounce
+  "targets" in the maps of the beams pointing elsewhere (radar -> anchor ->
+  reflector -> radar is a true double-bounce path), and with the
+  ``0.5 x max TCR`` threshold they silence the human.  Double-bounce median
+  1.69 -> 1.12 m on seeds 0-1, 1.35 -> 1.28 m on the held-out seeds 2-3;
+  triple bounce 1.01 -> 0.88 m and 0.75 -> 0.81 m; precision unchanged;
+  Fig. 17 (double bounce, 1 / 2 / 3 / 4 reflectors) 0.20 / 1.52 / 1.68 /
+  2.02 -> 0.20 / 0.84 / 0.84 / 1.39 m.
 * Further leakage suppression (the issue allows it), generalising
   "p' not in S1": the returns of objects already found spread along their
   iso-delay contours in the next stage's map, because that map resolves
@@ -170,6 +189,8 @@ class HydraParams(pydantic.BaseModel, extra="forbid"):
     ghost_azimuth_tol_deg: float = pydantic.Field(1.0, ge=0)
     exclusion_radius_m: float = pydantic.Field(0.3, ge=0)
     mainlobe_margin_deg: float = pydantic.Field(0.0, ge=0)
+    mainlobe_scope: Literal["sweep", "beam"] = pydantic.Field(
+        "sweep", description="double bounce: exclude the swept sector of all beams' main lobes, or each beam's own")
     anchor_min_gain_db: float = pydantic.Field(-6.0, le=0)
     max_beat_fraction: float | None = pydantic.Field(
         1.0, gt=0, le=1, description="cells whose modelled beat on some anchor (pair) is at or above this fraction "
@@ -496,11 +517,12 @@ def _stage_double(ym, beams, elements, grid, cols, params, s1):
     far = _far_from(xy, [a.xy for a in s1], params.exclusion_radius_m)  # the same for every beam
     iso: dict[tuple, np.ndarray] = {}
     legs: dict = {}  # |a| + |a - x| per anchor, shared by the passband masks of the beams
+    sector = (min(b.mainlobe_deg[0] for b in beams), max(b.mainlobe_deg[1] for b in beams))
     for b in beams:
         anchors = _illuminated(b, s1, elements.tx_pos, params.anchor_min_gain_db)
         if not anchors:
             continue
-        lo, hi = b.mainlobe_deg
+        lo, hi = sector if params.mainlobe_scope == "sweep" else b.mainlobe_deg
         outside = (az < lo - params.mainlobe_margin_deg) | (az > hi + params.mainlobe_margin_deg)
         key = (b.chirp, *np.round(np.ravel([a.xy for a in anchors]), 9))
         if key not in iso:  # beams that illuminate the same anchors share the mask

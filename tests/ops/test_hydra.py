@@ -236,3 +236,26 @@ def test_refine_peak_and_echo_model_of_a_point():
     got = single_bounce(y_model, b.weights, el, b.chirp, q[None], method="exact")
     want = single_bounce(y[b.config], b.weights, el, b.chirp, q[None], method="exact")
     np.testing.assert_allclose(got, want, rtol=1e-9)
+
+
+def test_double_bounce_excludes_the_swept_sector():
+    """mainlobe_scope: by default the double-bounce stage leaves out the whole swept sector (every cell lit by
+    some beam's main lobe); the per-beam reading lets the reflector that one beam lights become a double-bounce
+    detection (radar -> R2 -> R1 -> radar) in the map of the other beam."""
+    r1, r2, human = polar(2.0, -20.0), polar(2.5, 20.0), polar(2.0, -60.0)
+    cell = make_cell([r1, r2, human], [-20.0, 20.0], noise=1e-3)
+    out = {scope: hydra_localize(cell, HydraParams(max_order=2, mainlobe_scope=scope)) for scope in ("sweep", "beam")}
+    lobes = out["sweep"].extra["mainlobe_deg"]
+    lo, hi = min(a for a, _ in lobes), max(b for _, b in lobes)
+    assert lo < -20 and hi > 20
+
+    def inside(res):
+        return [p for p in _local(res, "double-bounce") if lo <= np.degrees(np.arctan2(p[1], p[0])) <= hi]
+
+    assert inside(out["beam"]) and not inside(out["sweep"])
+    for res in out.values():
+        assert _err(res, "double-bounce", human) < 0.3
+    power = out["sweep"].maps["power_double_bounce"]
+    in_sector = (power.azimuth_deg >= lo) & (power.azimuth_deg <= hi)
+    assert np.isnan(power.where(in_sector, drop=True)).all()
+    assert np.isfinite(out["beam"].maps["power_double_bounce"].where(in_sector, drop=True)).any()
