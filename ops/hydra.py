@@ -43,15 +43,18 @@ Interpretations and additions, written down:
   the sector is lit by some beam's main lobe, so an object there is stage 1's
   to find.  ``"beam"`` excludes only each beam's own lobe, the literal
   per-beam reading; a one-beam capture is the same either way.  Why
-  ``"sweep"`` is the default (measured, full Fig. 12 reproduction): in the
-  per-beam reading the reflectors that one beam lights become double-bounce
-  "targets" in the maps of the beams pointing elsewhere (radar -> anchor ->
-  reflector -> radar is a true double-bounce path), and with the
-  ``0.5 x max TCR`` threshold they silence the human.  Double-bounce median
-  1.69 -> 1.12 m on seeds 0-1, 1.35 -> 1.28 m on the held-out seeds 2-3;
-  triple bounce 1.01 -> 0.88 m and 0.75 -> 0.81 m; precision unchanged;
-  Fig. 17 (double bounce, 1 / 2 / 3 / 4 reflectors) 0.20 / 1.52 / 1.68 /
-  2.02 -> 0.20 / 0.84 / 0.84 / 1.39 m.
+  ``"sweep"`` is the default (measured with ``reproduce hydra``): in the
+  per-beam reading a reflector that one beam lights is a double-bounce
+  "target" in the maps of the beams pointing elsewhere (radar -> anchor ->
+  reflector -> radar is a true double-bounce path), and under the
+  ``0.5 x max TCR`` threshold it silences the human.  Fig. 17 (double
+  bounce, 18 sites): humans found within 0.5 m with 2 / 3 / 4 reflectors
+  3 / 2 / 1 -> 6 / 5 / 3, with a +-40 / 60 deg sweep 4 / 6 -> 6 / 12.
+  Fig. 12 (seeds 0-1): the fraction found within 0.5 m does not change in
+  any setup; the double- and triple-bounce medians fall (1.69 -> 1.12 m,
+  1.01 -> 0.88 m; held-out seeds 2-3: 1.35 -> 1.28 m, 0.75 -> 0.81 m)
+  because the detections that miss now lie beyond the sector, on the
+  humans' side, not because more humans are found.
 * Further leakage suppression (the issue allows it), generalising
   "p' not in S1": the returns of objects already found spread along their
   iso-delay contours in the next stage's map, because that map resolves
