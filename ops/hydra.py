@@ -23,7 +23,8 @@ Pipeline (per TX configuration = transmit beam ``w_TX``; section 4.3.7):
    ``cap`` strongest by TCR (the paper's ``|S_n| <= 6``), and is the anchor
    set of the next stage.
 
-Interpretations and additions, written down:
+Interpretations and additions, written down (the figures quoted were measured before
+``mainlobe_scope="sweep"`` became the default, i.e. per beam, unless the entry says otherwise):
 
 * Anchors per beam: a beam uses the anchors it illuminates, i.e. whose
   far-field TX gain is within ``anchor_min_gain_db`` of the beam's peak (for
