@@ -20,8 +20,9 @@ Pipeline (per TX configuration = transmit beam ``w_TX``; section 4.3.7):
    eq. (10) over 360 deg; ``p''`` excluded near S1 and S2.
 4. The detection set of every stage is the union over beams (detections
    closer than ``merge_radius_m`` merged, the strongest kept), capped at the
-   ``cap`` strongest by TCR (the paper's ``|S_n| <= 6``), and is the anchor
-   set of the next stage.
+   ``cap`` strongest (the paper's ``|S_n| <= 6``), and is the anchor set of
+   the next stage.  "Strongest" is by power for the single bounce
+   (``single_merge_by``, below) and by TCR for the multi-bounce stages.
 
 Interpretations and additions, written down (the figures quoted were measured before
 ``mainlobe_scope="sweep"`` became the default, i.e. per beam, unless the entry says otherwise):
@@ -135,6 +136,27 @@ Interpretations and additions, written down (the figures quoted were measured be
   it off.
 * Merging: detections of one stage closer than ``merge_radius_m`` (default
   0.5 m) are one object (over beams and within a beam).
+* Which of them is kept (single bounce, ``single_merge_by``, default
+  ``"power"``; section 4.3.7 only says "union"): over a beam sweep one
+  object is seen by many beams, and the beams that do not light it show its
+  receive-sidelobe repeats (the sparse receive array, about 11 deg away at 1
+  m). A repeat sits in a quiet part of its beam's map, so its TCR can exceed
+  the object's own (Fig. 17, 2 reflectors: the 1 m cylinder at 73 dB TCR,
+  102 dB power, against its repeat at +9 deg, 76 dB TCR, 75 dB power), and
+  merging by TCR put the repeats into S1 instead of the cylinder. TCR is
+  relative to each beam's own clutter and does not compare across beams;
+  power is the matched filter's estimate, largest at the object in the beam
+  that lights it best. ``"tcr"`` gives the previous rule. Measured with the
+  full ``reproduce hydra`` scenes, TCR -> power: Fig. 12 (seeds 0-1)
+  triple-bounce median 0.88 -> 0.65 m, humans found within 0.5 m 31 -> 34 of
+  90 (the 3 in setup 1), double bounce 1.12 -> 1.13 m (setup 1, seed 0
+  alone: 1.12 -> 1.53 m); held-out seeds 2-3 exactly unchanged (0.81 m);
+  Fig. 17(b), orders <= 3, 2 / 3 / 4 reflectors 0.82 / 0.69 / 1.17 -> 0.62 /
+  0.55 / 0.38 m, double bounce only 0.84 / 0.84 / 1.39 -> 0.91 / 0.96 / 1.20
+  m; Fig. 10 2.30 -> 1.55 m; Fig. 17(c), +-40 deg sweep: double 1.08 -> 0.92
+  m, orders <= 3 0.35 -> 0.39 m, the other sweeps unchanged; Figs. 9 and 11
+  unchanged. The multi-bounce stages keep TCR: merging them by power too was
+  no better (Fig. 12 setup 3 and Fig. 10 worse).
 * Baseline (section 5.1): single-bounce detections of eq. (4) over main and
   side lobes, with ghost zeroing but without the cap, variant ``baseline``.
 * TCR maps of several beams are combined by the per-cell maximum.
@@ -200,6 +222,9 @@ class HydraParams(pydantic.BaseModel, extra="forbid"):
         1.0, gt=0, le=1, description="cells whose modelled beat on some anchor (pair) is at or above this fraction "
                                      "of the complex sample rate are not evaluated (they alias); None: off")
     merge_radius_m: float = pydantic.Field(0.5, ge=0)
+    single_merge_by: Literal["power", "tcr"] = pydantic.Field(
+        "power", description="single bounce: of detections closer than merge_radius_m keep the one with the larger "
+                             "power (default) or TCR; the cap keeps the strongest by the same key")
     rx_sidelobe_factor: float = pydantic.Field(2.0, ge=0)
     leakage_factor: float = pydantic.Field(
         0.0, ge=0, description="double bounce: drop a detection whose power is below this factor x the power that "
@@ -388,11 +413,11 @@ def _ghost_zero(dets: list[_Det], tol_deg: float) -> list[_Det]:
     return kept
 
 
-def _merge(dets: list[_Det], radius_m: float, cap: int | None) -> list[_Det]:
-    """Union over beams: strongest first, drop any within ``radius_m`` of a kept one, keep ``cap``."""
+def _merge(dets: list[_Det], radius_m: float, cap: int | None, by: Literal["tcr", "power"] = "tcr") -> list[_Det]:
+    """Union over beams: strongest (by ``by``) first, drop any within ``radius_m`` of a kept one, keep ``cap``."""
     kept: list[_Det] = []
     kept_xy = np.empty((0, 2))
-    for d in sorted(dets, key=lambda d: -d.tcr):
+    for d in sorted(dets, key=(lambda d: -d.power) if by == "power" else (lambda d: -d.tcr)):
         if cap is not None and len(kept) >= cap:
             break
         if not len(kept_xy) or np.min(np.hypot(*(kept_xy - d.xy).T)) > radius_m:
@@ -720,8 +745,8 @@ def hydra_localize(cell: xr.Dataset, params: HydraParams, *, background: xr.Data
     shape = grid.shape
 
     tcr1, d1 = _stage_single(ys, beams, elements, grid, fov_cols, params)
-    baseline = _merge(d1, params.merge_radius_m, None)
-    s1 = _merge(d1, params.merge_radius_m, params.cap)
+    baseline = _merge(d1, params.merge_radius_m, None, params.single_merge_by)
+    s1 = _merge(d1, params.merge_radius_m, params.cap, params.single_merge_by)
     maps = {"single-bounce": _combine(tcr1, shape, fov_cols)}
     s2: list[_Det] = []
     s3: list[_Det] = []

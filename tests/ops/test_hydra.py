@@ -259,3 +259,17 @@ def test_double_bounce_excludes_the_swept_sector():
     in_sector = (power.azimuth_deg >= lo) & (power.azimuth_deg <= hi)
     assert np.isnan(power.where(in_sector, drop=True)).all()
     assert np.isfinite(out["beam"].maps["power_double_bounce"].where(in_sector, drop=True)).any()
+
+
+def test_single_bounce_union_keeps_the_object_not_its_receive_sidelobes():
+    """single_merge_by: over a beam sweep a cylinder is seen by many beams, and beams that do not light it show
+    only its receive-sidelobe repeats (+-11 deg away), with a lower clutter median and so a higher TCR.  Merging
+    the union by power keeps the cylinder itself; merging by TCR keeps the repeats."""
+    cyl = polar(1.0, 30.0)
+    cell = make_cell([cyl], [-40.0, -30.0, -20.0, -10.0, 0.0, 10.0, 20.0, 30.0, 40.0], noise=1e-3, max_order=1)
+    s1 = {by: np.array(hydra_localize(cell, HydraParams(max_order=1, single_merge_by=by)).extra["local"]["S1"])
+          for by in ("power", "tcr")}
+    dist = {by: np.hypot(*(pts - cyl).T) for by, pts in s1.items()}
+    assert len(s1["power"]) == 1 and dist["power"][0] < 0.1
+    assert dist["tcr"].min() > 0.15  # both repeats, 0.18 m either side, and not the cylinder
+    assert HydraParams().single_merge_by == "power"
