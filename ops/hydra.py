@@ -69,7 +69,22 @@ Interpretations and additions, written down (the figures quoted were measured be
   segment p - p') lands where ``|p - p''| + |p'' - p'| = |p - q| + |q - p'|``.
   Cells within ``iso_delay_exclusion_m`` (path length, default 0.3 m: the
   half-width of the Hann-windowed range main lobe, 2 c / B, of a 2 GHz
-  chirp) of such a contour are excluded.
+  chirp) of such a contour are excluded.  ``iso_delay_single_echoes=True``
+  (off by default) adds, in anchor ``p``'s double-bounce map, the own echo
+  of every other S1 object ``q`` (path ``2|q|``: where ``|p| + |p - p'| +
+  |p'| = 2|q|``), which reaches the map through the receive sidelobes (in
+  Fig. 17 with 2 reflectors the strongest cell of the map was the 2 m
+  cylinder's echo seen via the 1 m one).  Measured 2026-12-20 with
+  ``single_merge_by="power"``: Fig. 17(b), double bounce only, 2 / 3 / 4
+  reflectors 0.91 / 0.96 / 1.20 -> 0.66 / 0.54 / 0.56 m (found within 0.5 m
+  5 / 6 / 3 -> 7 / 9 / 9 of 18; seed 1, not used before: 0.92 / 0.92 / 1.28
+  -> 0.62 / 0.54 / 1.02 m), the sweeps unchanged; but Fig. 12 held-out seeds
+  2-3 lose 2 humans in double and triple bounce (setup 1, whose six wall
+  points in S1 add 30 more bands to each beam's map), seeds 0-1 unchanged,
+  and on the swept-sector test scene with triple-bounce data the human is
+  lost (0.20 -> 0.70 m: its path is 0.33 m from a band, and the excluded
+  cells leave the CFAR training, so a leakage cell next to the band wins).
+  Mixed, so it is an option, not the default.
 * Modelled single-bounce leakage (double bounce, ``leakage_factor``, off by
   default): a strong object in S1 also lights the double-bounce map next to
   itself, outside the iso-delay band above (its Hann range sidelobes times
@@ -230,6 +245,9 @@ class HydraParams(pydantic.BaseModel, extra="forbid"):
         0.0, ge=0, description="double bounce: drop a detection whose power is below this factor x the power that "
                                "the S1 objects' own single-bounce echoes, modelled, give at that cell; 0: off")
     iso_delay_exclusion_m: float = pydantic.Field(0.3, ge=0)
+    iso_delay_single_echoes: bool = pydantic.Field(
+        False, description="double bounce: also exclude the iso-delay contours of every S1 object's own echo, "
+                           "not only the anchor's (off by default: see the module docstring)")
     triple_rx_anchors: Literal["s1+s2", "s2"] = "s1+s2"
     use_background: bool = True
     background_stages: Literal["multi-bounce", "all"] = "multi-bounce"
@@ -555,7 +573,12 @@ def _stage_double(ym, beams, elements, grid, cols, params, s1):
         outside = (az < lo - params.mainlobe_margin_deg) | (az > hi + params.mainlobe_margin_deg)
         key = (b.chirp, *np.round(np.ravel([a.xy for a in anchors]), 9))
         if key not in iso:  # beams that illuminate the same anchors share the mask
-            known = np.array([[np.hypot(*(a.xy - q.xy)) + np.hypot(*q.xy) for q in s1] for a in anchors])
+            # |a - x| + |x| of the known returns: radar -> a -> q -> radar, and (iso_delay_single_echoes) each S1
+            # object's own echo radar -> q -> radar seen through anchor a (q = a is in the first list already)
+            known = [[np.hypot(*(a.xy - q.xy)) + np.hypot(*q.xy) for q in s1] for a in anchors]
+            if params.iso_delay_single_echoes:
+                known = [k + [2 * np.hypot(*q.xy) - np.hypot(*a.xy) for q in s1 if q is not a] for k, a in zip(known, anchors)]
+            known = np.array(known)
             pa = np.array([a.xy for a in anchors])
             iso[key] = far & _iso_delay_ok(xy, pa, np.zeros((len(anchors), 2)), known, params.iso_delay_exclusion_m)
             iso[key] &= _in_passband(xy, pa, np.zeros((1, 2)), b.chirp, params.max_beat_fraction, legs)

@@ -273,3 +273,24 @@ def test_single_bounce_union_keeps_the_object_not_its_receive_sidelobes():
     assert len(s1["power"]) == 1 and dist["power"][0] < 0.1
     assert dist["tcr"].min() > 0.15  # both repeats, 0.18 m either side, and not the cylinder
     assert HydraParams().single_merge_by == "power"
+
+
+def test_double_bounce_excludes_the_other_s1_objects_echoes():
+    """iso_delay_single_echoes=True: S1 object q's own echo (path 2|q|) also reaches anchor a's double-bounce map, on
+    the contour |a| + |a - x| + |x| = 2|q|; those cells are left out like the anchor's own echo.  With every beam
+    averaging over both anchors (and double-bounce data), that echo otherwise outranks the human."""
+    r1, r2, human = polar(2.0, -20.0), polar(2.5, 20.0), polar(2.0, -60.0)
+    cell = make_cell([r1, r2, human], [-20.0, 20.0], noise=1e-3, max_order=2)
+    out = {on: hydra_localize(cell, HydraParams(max_order=2, anchor_min_gain_db=-300.0, iso_delay_single_echoes=on))
+           for on in (True, False)}
+    s1 = np.array(out[True].extra["local"]["S1"])
+    assert len(s1) == 2 and np.allclose(s1, out[False].extra["local"]["S1"])
+    a, q = (s1[0], s1[1]) if np.hypot(*(s1[0] - r1)) < 0.3 else (s1[1], s1[0])
+    power = {on: res.maps["power_double_bounce"] for on, res in out.items()}
+    r, az = np.meshgrid(power[True].range_m.values, np.deg2rad(power[True].azimuth_deg.values), indexing="ij")
+    x, y = r * np.cos(az), r * np.sin(az)
+    band = (np.abs(np.hypot(x - a[0], y - a[1]) + r - (2 * np.hypot(*q) - np.hypot(*a))) < 0.1) & (np.abs(y) < 10)
+    band &= np.isfinite(power[False].values)  # cells the other rules leave in
+    assert band.sum() > 50 and np.isnan(power[True].values[band]).all()
+    assert _err(out[True], "double-bounce", human) < 0.3 < _err(out[False], "double-bounce", human)
+    assert not HydraParams().iso_delay_single_echoes  # off by default: mixed on the reproduction scenes
