@@ -32,7 +32,10 @@ values, so ``method="fast"`` returns exactly the clutter of ``method="exact"``
 (a gather-and-sort over every cell), not a quantised approximation.  Why by
 hand: ``scipy.ndimage.rank_filter`` shares no work between neighbouring cells
 (190-300 ms on a 200 x 360 map here), and skimage's rank filters need a
-uint8/uint16 image, which would quantise the clutter.
+uint8/uint16 image, which would quantise the clutter.  The ranks come from a
+stable LSD radix sort of the cells' bit patterns (:func:`_radix_sort_high`),
+also by hand: ``numpy.sort`` of the 72 000 int64 keys took 4.4-4.8 ms here
+(2026-12-21), a third of the 10 ms budget, the radix sort 1.1-1.2 ms.
 """
 
 from __future__ import annotations
@@ -244,12 +247,54 @@ def _keys(xf, okf, ibits):
     return keys, nvalid
 
 
+@nb.njit(cache=True)
+def _radix_sort_high(keys, lowbits):
+    """``np.sort(keys)`` for int64 ``keys`` whose low ``lowbits`` bits increase with the position.
+
+    A stable LSD radix sort on the bits above ``lowbits`` only (at most 12 bits
+    a pass, passes whose digit every key shares skipped): the keys of
+    :func:`_keys` hold the flat index in their low bits and come in index
+    order, so stability orders the ties of the high bits exactly as a full
+    sort would.  Signed order is kept by flipping the sign bit (as unsigned).
+    """
+    n = keys.size
+    nbits = 64 - lowbits
+    npass = (nbits + 11) // 12
+    width = (nbits + npass - 1) // npass
+    mask = (np.uint64(1) << np.uint64(width)) - np.uint64(1)
+    sign = np.uint64(1) << np.uint64(63)
+    a = np.empty(n, np.uint64)
+    cnt = np.zeros((npass, (1 << width) + 1), np.int64)
+    for m in range(n):  # one read: the digit histograms of every pass
+        u = np.uint64(keys[m]) ^ sign
+        a[m] = u
+        for p in range(npass):
+            cnt[p, np.int64((u >> np.uint64(lowbits + p * width)) & mask) + 1] += 1
+    b = np.empty_like(a)
+    for p in range(npass):
+        c = cnt[p]
+        if c.max() == n:
+            continue
+        for t in range(1, c.size):
+            c[t] += c[t - 1]
+        s = np.uint64(lowbits + p * width)
+        for m in range(n):
+            d = np.int64((a[m] >> s) & mask)
+            b[c[d]] = a[m]
+            c[d] += 1
+        a, b = b, a
+    out = np.empty(n, np.int64)
+    for m in range(n):
+        out[m] = np.int64(a[m] ^ sign)
+    return out
+
+
 def _clutter_ranked(x: np.ndarray, ok: np.ndarray, hw: int, hg: int, wrap: bool) -> np.ndarray:
-    """Global ranks (one int64 sort of bit patterns + index), then the sliding bitset median."""
+    """Global ranks (a radix sort of bit patterns + index), then the sliding bitset median."""
     size = x.size
     ibits = max(1, int(size - 1).bit_length())
     keys, nvalid = _keys(x.ravel(), ok.ravel(), ibits)
-    keys.sort()
+    keys = _radix_sort_high(keys, ibits)
     rank, vals = _ranks(keys, np.where(ok, x, np.inf).ravel(), x.shape[0], x.shape[1], ibits)
     nwords = ((size >> _SUP) + 2) << (_SUP - 6)  # whole super blocks, one spare past the last rank
     out = np.empty(x.shape)

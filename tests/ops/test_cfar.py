@@ -114,3 +114,17 @@ def test_fast_equals_exact_on_random_maps_with_masks_ties_and_negative_values():
         fast = clutter_map(x, valid=valid, wrap=wrap)
         exact = clutter_map(x, valid=valid, wrap=wrap, method="exact")
         np.testing.assert_array_equal(fast, exact, err_msg=f"case {case}")
+
+
+def test_radix_rank_sort_equals_numpy_sort():
+    """The ranks' radix sort is the full sort: negative values, -0.0, ties, invalid cells, tiny maps."""
+    from radarflow.ops.cfar import _keys, _radix_sort_high
+
+    rng = np.random.default_rng(5)
+    for shape in [(1, 1), (2, 3), (17, 17), (60, 70), (200, 360)]:
+        x = np.round(rng.normal(size=shape) * 10.0 ** rng.integers(-8, 8, size=shape), 2)
+        x.flat[0] = -0.0
+        ok = rng.random(shape) > 0.2
+        ibits = max(1, int(x.size - 1).bit_length())
+        keys, _ = _keys(x.ravel(), ok.ravel(), ibits)
+        np.testing.assert_array_equal(_radix_sort_high(keys, ibits), np.sort(keys), err_msg=str(shape))
