@@ -35,7 +35,7 @@ hand: ``scipy.ndimage.rank_filter`` shares no work between neighbouring cells
 uint8/uint16 image, which would quantise the clutter.  The ranks come from a
 stable LSD radix sort of the cells' bit patterns (:func:`_radix_sort_high`),
 also by hand: ``numpy.sort`` of the 72 000 int64 keys took 4.4-4.8 ms here
-(2026-12-21), a third of the 10 ms budget, the radix sort 1.1-1.2 ms.
+(2026-12-21), a third of the 10 ms budget, the radix sort 1.0-1.2 ms.
 """
 
 from __future__ import annotations
