@@ -289,7 +289,7 @@ def test_double_bounce_excludes_the_other_s1_objects_echoes():
     power = {on: res.maps["power_double_bounce"] for on, res in out.items()}
     r, az = np.meshgrid(power[True].range_m.values, np.deg2rad(power[True].azimuth_deg.values), indexing="ij")
     x, y = r * np.cos(az), r * np.sin(az)
-    band = (np.abs(np.hypot(x - a[0], y - a[1]) + r - (2 * np.hypot(*q) - np.hypot(*a))) < 0.1) & (np.abs(y) < 10)
+    band = (np.abs(np.hypot(x - a[0], y - a[1]) + r - (2 * np.hypot(*q) - np.hypot(*a))) < 0.1)
     band &= np.isfinite(power[False].values)  # cells the other rules leave in
     assert band.sum() > 50 and np.isnan(power[True].values[band]).all()
     assert _err(out[True], "double-bounce", human) < 0.3 < _err(out[False], "double-bounce", human)
