@@ -81,13 +81,17 @@ def numpy_interp(y: np.ndarray, w: np.ndarray, lengths: np.ndarray, upsample: in
     return np.einsum("t,ptr->p", np.conj(w), carrier * val) / n_w
 
 
-def _median_ms(fn, n: int) -> float:
+def _times_ms(fn, n: int) -> np.ndarray:
     ts = []
     for _ in range(n):
         t = time.perf_counter()
         fn()
         ts.append(time.perf_counter() - t)
-    return 1e3 * float(np.median(ts))
+    return 1e3 * np.array(ts)
+
+
+def _median_ms(fn, n: int) -> float:
+    return float(np.median(_times_ms(fn, n)))
 
 
 def main() -> int:
@@ -111,14 +115,14 @@ def main() -> int:
         "triple36_ms": _median_ms(lambda: triple_bounce(y, w, el, CHIRP, xf, pairs36, average=True), 15),
         "triple72_ms": _median_ms(lambda: triple_bounce(y, w, el, CHIRP, xf, pairs72, average=True), 15),
     }
-    total36 = _median_ms(lambda: run(pairs36), 21)
+    ts36 = _times_ms(lambda: run(pairs36), 21)
+    total36, best36 = float(np.median(ts36)), float(ts36.min())  # best and median of the same 21 runs
     cpu = []
     for _ in range(7):
         c = time.process_time()
         run(pairs36)
         cpu.append(1e3 * (time.process_time() - c))
     cpu36 = float(np.median(cpu))
-    best36 = min(_median_ms(lambda: run(pairs36), 1) for _ in range(5))
     total72 = _median_ms(lambda: run(pairs72), 21)
 
     # straightforward numpy reference on a pixel subset, scaled to the full workload
