@@ -25,7 +25,7 @@ Conventions (interpretations written down):
 is replaced by its rank in the sorted map, so each rank is held by exactly one
 cell and the histogram is a bitset of 64-bit words.  Per step the four changed
 window/guard column segments toggle their bits (2 x 17 + 2 x 7 cells); the
-median's super block (512 ranks = 8 words, counted by popcount) moves
+median's super block (256 ranks = 4 words, counted by popcount) moves
 incrementally from the previous cell's (Huang), the word is found by popcount
 and the bit by clearing lower set bits.  The median's rank indexes the sorted
 values, so ``method="fast"`` returns exactly the clutter of ``method="exact"``
@@ -51,7 +51,7 @@ from scipy import ndimage
 Scale = Literal["linear", "db"]
 SCALES: tuple[str, ...] = ("linear", "db")
 CfarMethod = Literal["fast", "exact"]
-_SUP = 9  # log2 of the ranks per super block (8 words of 64 bits)
+_SUP = 8  # log2 of the ranks per super block (4 words of 64 bits)
 _FLOOR = 1e-12
 
 
@@ -109,6 +109,33 @@ def _toggle(bits, rank, c, lo, hi, below_rank, sign, nvalid):
 
 
 @nb.njit(inline="always")
+def _swap(bits, rank, co, ci, lo, hi, below_rank, nvalid):
+    """Remove the column segment ``rank[co, lo:hi + 1]`` and add ``rank[ci, lo:hi + 1]``, as :func:`_toggle`.
+
+    One loop over both columns (``-1``: that side lies outside the map) gives
+    the CPU two independent read-modify-writes per iteration: 5-10 % less CPU
+    time than two :func:`_toggle` loops, timed interleaved here (2026-12-21).
+    """
+    below = 0
+    bad = 0
+    if co >= 0 and ci >= 0:
+        for t in range(lo, hi + 1):
+            ro = np.int64(rank[co, t])
+            ri = np.int64(rank[ci, t])
+            bits[ro >> 6] ^= np.uint64(1) << np.uint64(ro & 63)
+            bits[ri >> 6] ^= np.uint64(1) << np.uint64(ri & 63)
+            below += (ri < below_rank) - (ro < below_rank)
+            if nvalid is not None:
+                bad += (ri >= nvalid) - (ro >= nvalid)
+        return below, bad
+    if co >= 0:
+        return _toggle(bits, rank, co, lo, hi, below_rank, -1, nvalid)
+    if ci >= 0:
+        return _toggle(bits, rank, ci, lo, hi, below_rank, 1, nvalid)
+    return 0, 0
+
+
+@nb.njit(inline="always")
 def _supcount(bits, cs):
     """Window cells in super block ``cs`` (popcount of its words)."""
     n = 0
@@ -148,26 +175,14 @@ def _clutter_fast(rank, vals, nvalid, hw, hg, wrap, nwords, out):
         for j in range(na):
             if j > 0:
                 lim = cs << _SUP
-                c = _col(j, -hw - 1, na, wrap)  # leaves the window
-                if c >= 0:
-                    d0, d1 = _toggle(bits, rank, c, r0, r1, lim, -1, nvalid)
-                    below += d0
-                    bad += d1
-                c = _col(j, hw, na, wrap)  # enters the window
-                if c >= 0:
-                    d0, d1 = _toggle(bits, rank, c, r0, r1, lim, 1, nvalid)
-                    below += d0
-                    bad += d1
-                c = _col(j, -hg - 1, na, wrap)  # leaves the guard: a training cell again
-                if c >= 0:
-                    d0, d1 = _toggle(bits, rank, c, g0, g1, lim, 1, nvalid)
-                    below += d0
-                    bad += d1
-                c = _col(j, hg, na, wrap)  # enters the guard
-                if c >= 0:
-                    d0, d1 = _toggle(bits, rank, c, g0, g1, lim, -1, nvalid)
-                    below += d0
-                    bad += d1
+                # column j-hw-1 leaves the window, j+hw enters it
+                d0, d1 = _swap(bits, rank, _col(j, -hw - 1, na, wrap), _col(j, hw, na, wrap), r0, r1, lim, nvalid)
+                below += d0
+                bad += d1
+                # column j+hg enters the guard (no longer training), j-hg-1 leaves it (training again)
+                d0, d1 = _swap(bits, rank, _col(j, hg, na, wrap), _col(j, -hg - 1, na, wrap), g0, g1, lim, nvalid)
+                below += d0
+                bad += d1
             n = (r1 - r0 + 1) * _ncols(j, hw, na, wrap) - (g1 - g0 + 1) * _ncols(j, hg, na, wrap) - bad
             if n == 0:
                 out[i, j] = np.nan
