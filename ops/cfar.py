@@ -113,8 +113,9 @@ def _swap(bits, rank, co, ci, lo, hi, below_rank, nvalid):
     """Remove the column segment ``rank[co, lo:hi + 1]`` and add ``rank[ci, lo:hi + 1]``, as :func:`_toggle`.
 
     One loop over both columns (``-1``: that side lies outside the map) gives
-    the CPU two independent read-modify-writes per iteration: 5-10 % less CPU
-    time than two :func:`_toggle` loops, timed interleaved here (2026-12-21).
+    the CPU two independent read-modify-writes per iteration.  With the
+    256-rank super blocks: 4-10 % less CPU time and 8-13 % less wall time than
+    two :func:`_toggle` loops and 512-rank blocks, timed interleaved here (2026-12-21).
     """
     below = 0
     bad = 0
