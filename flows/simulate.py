@@ -11,15 +11,18 @@ holds every raw file it names.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import tempfile
 from pathlib import Path
+from typing import Any
 
 import yaml
 
 from radarflow.catalog.formats.base import ChirpParams
 from radarflow.ops.scenarios import Scenario, SimulatedCapture, check_overrides, load_all
 from radarflow.schemas.manifest import dump_manifest, parse_manifest
+from radarflow.schemas.scene import parse_scene
 
 MANIFEST_NAME = "experiment.yaml"
 
@@ -27,6 +30,35 @@ MANIFEST_NAME = "experiment.yaml"
 def list_scenarios() -> list[Scenario]:
     """Every registered :class:`~radarflow.ops.scenarios.Scenario` (``name``, ``summary``, ``options``), by name."""
     return sorted(load_all().values(), key=lambda s: s.name)
+
+
+def _file_text(key: str, value: str) -> str:
+    try:
+        return Path(value).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as e:
+        why = getattr(e, "strerror", None) or str(e)
+        raise ValueError(f"--set {key}={value!r}: cannot read the file ({why}); give the path of a scene file "
+                         f"(see docs/scenes.md)") from None
+
+
+def file_digests(name: str, overrides: dict[str, str]) -> dict[str, str]:
+    """sha256 of every file a scenario's ``--set`` options name (sweeps key their simulation cache on it, so an
+    edited scene file is simulated again); empty for scenarios without file options."""
+    scenario = load_all().get(name)
+    if scenario is None:
+        return {}
+    return {k: hashlib.sha256(_file_text(k, overrides[k]).encode()).hexdigest()
+            for k in scenario.file_options if k in overrides}
+
+
+def resolve_files(scenario: Scenario, overrides: dict[str, str]) -> dict[str, Any]:
+    """Overrides with every file option read and parsed (the scenario gets the parsed scene, ops do no I/O)."""
+    out: dict[str, Any] = dict(overrides)
+    for key in scenario.file_options:
+        if key in out:
+            out[key] = parse_scene(_file_text(key, out[key]), source=str(out[key]))
+            out[f"{key}_source"] = overrides[key]
+    return out
 
 
 def _chirp(kw: dict) -> ChirpParams:
@@ -86,7 +118,7 @@ def simulate(name: str, out: Path, *, seed: int = 0, overrides: dict[str, str] |
     scenario = scenarios[name]
     overrides = dict(overrides or {})
     check_overrides(scenario, overrides)
-    exp = scenario.fn(int(seed), overrides)
+    exp = scenario.fn(int(seed), resolve_files(scenario, overrides))
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     parse_manifest(exp.manifest, base=out)  # refuse before writing anything
@@ -105,4 +137,4 @@ def simulate(name: str, out: Path, *, seed: int = 0, overrides: dict[str, str] |
     return out / MANIFEST_NAME
 
 
-__all__ = ["MANIFEST_NAME", "list_scenarios", "simulate", "write_capture"]
+__all__ = ["MANIFEST_NAME", "file_digests", "list_scenarios", "resolve_files", "simulate", "write_capture"]

@@ -123,7 +123,13 @@ def load_spec(path: str | Path) -> SweepSpec:
 
 
 def scenario_experiment_name(ref: ExperimentRef, seed: int) -> str:
-    digest = hashlib.sha256(json.dumps([ref.scenario, seed, sorted(ref.set.items())]).encode()).hexdigest()[:8]
+    from radarflow.flows.simulate import file_digests
+
+    key: list = [ref.scenario, seed, sorted(ref.set.items())]
+    files = file_digests(ref.scenario, dict(ref.set))
+    if files:  # a scene file's content, not only its path (an edited file is simulated again)
+        key.append(sorted(files.items()))
+    digest = hashlib.sha256(json.dumps(key).encode()).hexdigest()[:8]
     return f"{ref.scenario}-s{seed}-{digest}"[:64]
 
 

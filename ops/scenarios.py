@@ -36,7 +36,7 @@ class SimulatedExperiment:
     captures: list[SimulatedCapture]
 
 
-ScenarioFn = Callable[[int, dict[str, str]], SimulatedExperiment]
+ScenarioFn = Callable[[int, dict[str, Any]], SimulatedExperiment]
 
 
 @dataclass(frozen=True)
@@ -45,16 +45,20 @@ class Scenario:
     summary: str
     fn: ScenarioFn
     options: dict[str, str] = field(default_factory=dict)  # --set key -> help text with default
+    file_options: tuple[str, ...] = ()
+    """``--set`` keys that name a file: ``radarflow.flows.simulate`` reads and parses it (ops do no I/O) and
+    hands the scenario the parsed object under the same key."""
 
 
 SCENARIOS: dict[str, Scenario] = {}
 
 
-def register_scenario(name: str, summary: str, options: dict[str, str] | None = None):
+def register_scenario(name: str, summary: str, options: dict[str, str] | None = None, *,
+                      file_options: tuple[str, ...] = ()):
     """Decorator: add a scenario function to :data:`SCENARIOS`."""
 
     def deco(fn: ScenarioFn) -> ScenarioFn:
-        SCENARIOS[name] = Scenario(name, summary, fn, dict(options or {}))
+        SCENARIOS[name] = Scenario(name, summary, fn, dict(options or {}), tuple(file_options))
         return fn
 
     return deco

@@ -41,8 +41,9 @@ from radarflow.ops.scenario_tools import (
     rng_for,
 )
 from radarflow.ops.scenarios import SimulatedCapture, SimulatedExperiment, register_scenario
-from radarflow.ops.scene import PointObject, Polyline, Scene, board, build_arrays
+from radarflow.ops.scene import KIND_DEFAULTS, MATERIALS, PointObject, Polyline, Scene, board, build_arrays
 from radarflow.schemas.conventions import CASCADE_PHASE_STEP_DEG, C, element_table, steering_weights
+from radarflow.schemas.scene import SceneObject, SceneSpec
 
 MODEL = "ti-awr2243-cascade"
 HYDRA_CHIRP = FmcwChirp(77e9, 79e12, 8e6, 256, 5e-6, 5e-6, 40e-6, frame_period_s=0.1)
@@ -434,5 +435,54 @@ def hydra_fig17(seed: int, overrides: dict[str, str]) -> SimulatedExperiment:
                        _grid_trials(env, fig17_human_sites()[:n_pos]), beams, seed, opts, env=env)
 
 
+# -- a user's own scene ---------------------------------------------------------------------------------------
+def _scene_object(o: SceneObject, where: str) -> PointObject | Polyline:
+    """A simulator object from a scene-file entry; unknown kinds and materials raise one line naming ``where``."""
+    if o.material is not None and o.material not in MATERIALS:
+        raise ValueError(f"{where}.material: {o.material!r} is not a simulator material; valid: {', '.join(sorted(MATERIALS))}")
+    if o.kind in ("plane", "polyline", "wall"):
+        return Polyline(o.id, o.kind, tuple((float(a), float(b)) for a, b in o.points),
+                        o.material or ("concrete" if o.kind == "wall" else "metal"),
+                        float(o.height or (2.5 if o.kind == "wall" else 0.6)), o.role, o.closed, float(o.thickness_m))
+    if o.kind not in KIND_DEFAULTS:
+        raise ValueError(f"{where}.kind: {o.kind!r} is not a simulator kind; valid: "
+                         f"{', '.join(sorted(KIND_DEFAULTS))}, plane, polyline, wall (use kind: circle with a radius and "
+                         f"material for any other compact object)")
+    return PointObject(o.id, o.kind, *o.xy(), material=o.material, radius=o.radius, height=o.height, role=o.role)
+
+
+def hydra_scene_experiment(spec: SceneSpec, seed: int, opts: dict, *, source: str = "scene") -> SimulatedExperiment:
+    """Simulate a user's scene file (:class:`radarflow.schemas.scene.SceneSpec`) as a beam-swept cascade experiment.
+
+    The cascade stands at the origin facing +y and sweeps ``spec.beams_deg``;
+    each trial's scene is the file's ``objects`` plus that trial's own, and
+    the room is evaluated once for every trial (as the paper's scenarios).
+    ``background: true`` adds the empty room as trial ``bg``.  ``opts`` are
+    the ``--set`` options of the built-in Hydra scenarios (frames, chirps,
+    snr_db, max_order, facet_m, breathing_mm).
+    """
+    env = Scene(tuple(_scene_object(o, f"{source}: objects[{i}]") for i, o in enumerate(spec.objects)))
+    trials = [(name, env + Scene(tuple(_scene_object(o, f"{source}: trials.{name}[{i}]") for i, o in enumerate(objs))), False)
+              for name, objs in spec.trials.items()]
+    if spec.background:
+        trials.append(("bg", env, True))
+    desc = spec.description or f"scene file {source}"
+    return _run_trials(spec.experiment, desc, trials, [float(b) for b in spec.beams_deg], seed, opts, env=env)
+
+
+@register_scenario(
+    "hydra-scene",
+    "your own scene: objects, beams and trials from a scene file (--set scene=FILE.yaml; format in docs/scenes.md)",
+    dict(OPTIONS, scene="path of the scene file (YAML; required)"),
+    file_options=("scene",),
+)
+def hydra_scene(seed: int, overrides: dict) -> SimulatedExperiment:
+    """``hydra-scene``: :func:`hydra_scene_experiment` on the parsed file that ``radarflow.flows.simulate`` hands over."""
+    spec = overrides.get("scene")
+    if not isinstance(spec, SceneSpec):
+        raise ValueError("scenario 'hydra-scene' needs --set scene=FILE.yaml (a scene file; see docs/scenes.md)")
+    return hydra_scene_experiment(spec, seed, _common(overrides), source=str(overrides.get("scene_source", "scene")))
+
+
 __all__ = ["BF_TX", "FIG17_SITES", "HYDRA_CHIRP", "MODEL", "beam_weights", "breathing", "cascade_capture", "fig17_human_sites",
-           "u_staircase"]
+           "hydra_scene_experiment", "u_staircase"]

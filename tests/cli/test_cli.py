@@ -102,3 +102,13 @@ def test_manifest_init_and_plot_capture(tmp_path, store_root):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     r = runner.invoke(app, ["plot", "capture", "--experiment", "plot-exp", "--trial", "nope", "--store", store_root])
     assert r.exit_code == 2 and "trial 'nope'" in r.stderr
+
+
+def test_simulate_bad_scene_file_exit_2_one_line(tmp_path):
+    p = tmp_path / "scene.yaml"
+    p.write_text("trials: {t000: [{id: h, kind: human, x: 1, y: 2, material: gold}]}\n")
+    r = runner.invoke(app, ["simulate", "hydra-scene", "--set", f"scene={p}", "--out", str(tmp_path / "o")])
+    assert r.exit_code == 2
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "scene.yaml: trials.t000[0].material: 'gold' is not a simulator material" in lines[0]
+    assert "Traceback" not in r.output and not (tmp_path / "o").exists()

@@ -80,3 +80,28 @@ def test_cli_run_query_summary_explain_through_prefect(uwb_store, tmp_path):
     r = runner.invoke(app, ["plot", "mpl", "--experiment", "flow-uwb", "--trial", "t000", "--store", uwb_store, "--out", str(tmp_path / "p")])
     assert r.exit_code == 0, r.output
     assert all(Path(p).stat().st_size > 1000 for p in r.stdout.split())
+
+
+def test_scene_file_end_to_end_double_bounce_finds_the_human_outside_the_beam(tmp_path, store_root):
+    """A user's scene file (the shipped example, reduced to its ``beside`` trial and the empty room) -> real
+    cascade files -> ingest -> hydra -> Parquet: the human at 40 deg, outside the 0 deg beam, found within 0.3 m
+    by double bounce (with the background subtracted in the multi-bounce stages, the default), not by single."""
+    from radarflow.flows.simulate import simulate
+    from radarflow.schemas.scene import parse_scene
+
+    text = (Path(__file__).parents[2] / "docs" / "scenes" / "around-corner.yaml").read_text()
+    spec = parse_scene(text)
+    assert set(spec.trials) == {"beside", "corner", "behind"}
+    keep = "\n".join(ln for ln in text.splitlines() if not ln.lstrip().startswith(("corner:", "behind:")))
+    (tmp_path / "s.yaml").write_text(keep)
+    manifest = simulate("hydra-scene", tmp_path / "raw", overrides={"scene": str(tmp_path / "s.yaml"), "chirps": "2"})
+    s = Store(store_root)
+    s.ingest(manifest)
+    (unit,) = plan_units(s, "hydra", "around-corner")
+    assert unit.trial == "beside" and unit.background
+    run_unit(store_root, "hydra", unit, {}, "adhoc")
+    _, rows = rs.query(Location.parse(store_root), "SELECT variant, value FROM metrics WHERE metric = "
+                                                   "'localization_error' AND target_id = 'human' ORDER BY variant")
+    err = dict(rows)
+    assert err["double-bounce"] < 0.3 and err["triple-bounce"] < 0.3
+    assert err["single-bounce"] > 1.0 and err["baseline"] > 1.0

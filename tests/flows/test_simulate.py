@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import yaml
@@ -135,3 +137,97 @@ def test_simulate_rejects_bad_names(tmp_path):
     with pytest.raises(ValueError, match="--set frames='many': expected an integer"):
         simulate("hydra-fig9", tmp_path, overrides={"frames": "many"})
     assert not (tmp_path / "experiment.yaml").exists()
+
+
+# ----------------------------------------------------------------------------- scene files (hydra-scene)
+FIG11_SCENE = """
+experiment: hydra-fig11
+beams_deg: [0]
+trials:
+  t000:
+    - {id: c1, kind: cylinder, range_m: 2.0, azimuth_deg: 0}
+    - {id: c2, kind: cylinder, range_m: 2.0, azimuth_deg: -40}
+    - {id: c3, kind: cylinder, range_m: 1.5, azimuth_deg: 150}
+"""
+
+
+def test_scene_file_writes_what_the_builtin_scenario_writes(tmp_path):
+    """Fig. 11 written as a scene file gives the built-in scenario's raw bytes and truth (same seed and options)."""
+    (tmp_path / "fig11.yaml").write_text(FIG11_SCENE)
+    ov = REDUCED["hydra-fig11"]
+    a = simulate("hydra-fig11", tmp_path / "a", seed=2, overrides=ov)
+    b = simulate("hydra-scene", tmp_path / "b", seed=2, overrides={**ov, "scene": str(tmp_path / "fig11.yaml")})
+    def data(p):
+        return (p.parent / "raw" / "t000" / "master_0000_data.bin").read_bytes()
+
+    assert data(a) == data(b)
+    ma, mb = yaml.safe_load(a.read_text()), yaml.safe_load(b.read_text())
+    assert ma["truth"] == mb["truth"] and ma["captures"] == mb["captures"]
+    assert [o["id"] for o in mb["truth"][0]["objects"] if o.get("beyond_fov")] == ["c2", "c3"]
+
+
+def test_scene_file_room_background_and_options(tmp_path):
+    """The example file: the room in every trial, a background trial, beams from 'start:stop:step'."""
+    text = (Path(__file__).parents[2] / "docs" / "scenes" / "around-corner.yaml").read_text()
+    (tmp_path / "s.yaml").write_text(text.replace("beams_deg: [0]", "beams_deg: '-10:10:10'"))
+    path = simulate("hydra-scene", tmp_path / "out", overrides={**HYDRA_SMALL, "scene": str(tmp_path / "s.yaml")})
+    m = load_manifest(path)
+    assert m.experiment == "around-corner"
+    assert [c.trial for c in m.captures] == ["beside", "corner", "behind", "bg"]
+    assert [c.background for c in m.captures] == [False, False, False, True]
+    assert all(c.options["beam_azimuth_deg"] == [-10.0, 0.0, 10.0] for c in m.captures)
+    for t in m.truth:
+        ids = {o.id: o for o in t.objects}
+        assert set(ids) == {"c1", "wall", "human"} and ids["wall"].material == "drywall"
+        assert ids["human"].beyond_fov and not ids["c1"].beyond_fov
+    behind = next(t for t in m.truth if t.trial == "behind")
+    h = next(o for o in behind.objects if o.id == "human")
+    assert (h.x, h.y) == pytest.approx((-0.75, -1.299), abs=1e-3)
+
+
+@pytest.mark.parametrize("body, message", [
+    ("trials: {t000: [{id: h, kind: human, x: 1, y: 2, material: gold}]}",
+     r"s.yaml: trials.t000\[0\].material: 'gold' is not a simulator material; valid: brick, "),
+    ("trials: {t000: [{id: h, kind: robot, x: 1, y: 2}]}", r"s.yaml: trials.t000\[0\].kind: 'robot' is not a simulator kind"),
+    ("trials: {t000: [{id: h, kind: human, x: 1}]}", r"s.yaml: trials.t000\[0\]: x and y go together"),
+    ("trials: {t000: [{id: h, kind: human, x: 1, y: 1, range_m: 2, azimuth_deg: 3}]}", "not both"),
+    ("trials: {t000: [{id: w, kind: wall, points: [[0, 1]]}]}", "needs points: at least 2"),
+    ("trials: {t000: [{id: h, kind: human, x: 1, y: 2, beyond_fov: true}]}", r"trials.t000\[0\].beyond_fov: Extra inputs"),
+    ("beams_deg: [120]\ntrials: {t000: [{id: h, kind: human, x: 1, y: 2}]}", r"beam 120.0 deg lies outside"),
+    ("objects: [{id: h, kind: human, x: 0, y: 1}]\ntrials: {t000: [{id: h, kind: human, x: 1, y: 2}]}",
+     "object id 'h' is used twice"),
+    ("trials: {bg: [{id: h, kind: human, x: 1, y: 2}]}", "'bg' is the background capture's"),
+    ("trials: {t000: [{id: w, kind: wall, points: [[0, 1], [1, 1]], role: clutter}]}", "no object with role target"),
+    ("trials: {}", "trials: Dictionary should have at least 1 item"),
+    ("trials: [", "s.yaml: not valid YAML"),
+    ("- 1", "expected a mapping with 'trials'"),
+])
+def test_scene_file_errors_name_the_file_and_field(tmp_path, body, message):
+    (tmp_path / "s.yaml").write_text(body)
+    with pytest.raises(ValueError, match=message) as e:
+        simulate("hydra-scene", tmp_path / "out", overrides={"scene": str(tmp_path / "s.yaml")})
+    assert "\n" not in str(e.value)
+    assert not (tmp_path / "out").exists()
+
+
+def test_scene_file_missing_or_not_given(tmp_path):
+    with pytest.raises(ValueError, match=r"--set scene='nope.yaml': cannot read the file \(No such file"):
+        simulate("hydra-scene", tmp_path / "out", overrides={"scene": "nope.yaml"})
+    with pytest.raises(ValueError, match="needs --set scene=FILE.yaml"):
+        simulate("hydra-scene", tmp_path / "out")
+    with pytest.raises(ValueError, match="has no option 'scene_source'"):
+        simulate("hydra-scene", tmp_path / "out", overrides={"scene_source": "x"})
+
+
+def test_sweep_cache_key_follows_the_scene_file_content(tmp_path):
+    from radarflow.flows.sweeps import ExperimentRef, scenario_experiment_name
+
+    f = tmp_path / "s.yaml"
+    f.write_text(FIG11_SCENE)
+    ref = ExperimentRef(scenario="hydra-scene", set={"scene": str(f)})
+    first = scenario_experiment_name(ref, 0)
+    assert scenario_experiment_name(ref, 0) == first
+    f.write_text(FIG11_SCENE.replace("1.5, azimuth_deg: 150", "1.6, azimuth_deg: 150"))
+    assert scenario_experiment_name(ref, 0) != first
+    builtin = ExperimentRef(scenario="hydra-fig11", set={"frames": "1"})
+    assert scenario_experiment_name(builtin, 0).startswith("hydra-fig11-s0-")
