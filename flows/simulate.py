@@ -57,7 +57,6 @@ def resolve_files(scenario: Scenario, overrides: dict[str, str]) -> dict[str, An
     for key in scenario.file_options:
         if key in out:
             out[key] = parse_scene(_file_text(key, out[key]), source=str(out[key]))
-            out[f"{key}_source"] = overrides[key]
     return out
 
 

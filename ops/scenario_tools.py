@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from radarflow.ops.fmcw_sim import FmcwChirp
+from radarflow.schemas.scene import number_list
 
 
 def opt_float(overrides: dict[str, str], key: str, default: float, *, lo: float | None = None, hi: float | None = None) -> float:
@@ -44,23 +45,14 @@ def opt_choice(overrides: dict[str, str], key: str, default: str, valid: tuple[s
 
 
 def opt_list(overrides: dict[str, str], key: str, default: list[float]) -> list[float]:
-    """A comma-separated list of numbers, or ``start:stop:step`` (inclusive stop)."""
+    """A comma-separated list of numbers, or ``start:stop:step`` (inclusive stop): :func:`radarflow.schemas.scene.number_list`."""
     if key not in overrides:
         return [float(v) for v in default]
     text = overrides[key].strip()
     try:
-        if ":" in text:
-            a, b, s = (float(x) for x in text.split(":"))
-            if s <= 0:
-                raise ValueError
-            vals = list(np.round(np.arange(a, b + s / 2, s), 6))
-        else:
-            vals = [float(x) for x in text.split(",") if x.strip()]
-    except ValueError:
-        raise ValueError(f"--set {key}={text!r}: expected numbers 'a,b,c' or 'start:stop:step'") from None
-    if not vals:
-        raise ValueError(f"--set {key}={text!r}: gives no values")
-    return [float(v) for v in vals]
+        return number_list(text)
+    except ValueError as e:
+        raise ValueError(f"--set {key}={text!r}: {e}") from None
 
 
 COMMON_OPTIONS = {

@@ -451,7 +451,7 @@ def _scene_object(o: SceneObject, where: str) -> PointObject | Polyline:
     return PointObject(o.id, o.kind, *o.xy(), material=o.material, radius=o.radius, height=o.height, role=o.role)
 
 
-def hydra_scene_experiment(spec: SceneSpec, seed: int, opts: dict, *, source: str = "scene") -> SimulatedExperiment:
+def hydra_scene_experiment(spec: SceneSpec, seed: int, opts: dict) -> SimulatedExperiment:
     """Simulate a user's scene file (:class:`radarflow.schemas.scene.SceneSpec`) as a beam-swept cascade experiment.
 
     The cascade stands at the origin facing +y and sweeps ``spec.beams_deg``;
@@ -461,6 +461,7 @@ def hydra_scene_experiment(spec: SceneSpec, seed: int, opts: dict, *, source: st
     the ``--set`` options of the built-in Hydra scenarios (frames, chirps,
     snr_db, max_order, facet_m, breathing_mm).
     """
+    source = spec.source
     env = Scene(tuple(_scene_object(o, f"{source}: objects[{i}]") for i, o in enumerate(spec.objects)))
     trials = [(name, env + Scene(tuple(_scene_object(o, f"{source}: trials.{name}[{i}]") for i, o in enumerate(objs))), False)
               for name, objs in spec.trials.items()]
@@ -481,7 +482,7 @@ def hydra_scene(seed: int, overrides: dict) -> SimulatedExperiment:
     spec = overrides.get("scene")
     if not isinstance(spec, SceneSpec):
         raise ValueError("scenario 'hydra-scene' needs --set scene=FILE.yaml (a scene file; see docs/scenes.md)")
-    return hydra_scene_experiment(spec, seed, _common(overrides), source=str(overrides.get("scene_source", "scene")))
+    return hydra_scene_experiment(spec, seed, _common(overrides))
 
 
 __all__ = ["BF_TX", "FIG17_SITES", "HYDRA_CHIRP", "MODEL", "beam_weights", "breathing", "cascade_capture", "fig17_human_sites",

@@ -114,7 +114,8 @@ def _loc(loc: tuple) -> str:
     return out or "manifest"
 
 
-def _pydantic_errors(err: ValidationError) -> list[str]:
+def validation_messages(err: ValidationError) -> list[str]:
+    """One ``field.path: message (got value)`` line per pydantic error."""
     msgs = []
     for e in err.errors():
         loc = _loc(tuple(p for p in e["loc"] if not (isinstance(p, str) and p.startswith("function-"))))
@@ -217,7 +218,7 @@ def parse_manifest(data: Any, *, base: Path | None = None, path: str | None = No
     try:
         m = Manifest.model_validate(data)
     except ValidationError as e:
-        raise ManifestError(_pydantic_errors(e), path) from None
+        raise ManifestError(validation_messages(e), path) from None
     errs = check_semantics(m, base)
     if errs:
         raise ManifestError(errs, path)

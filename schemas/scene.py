@@ -29,16 +29,40 @@ built (:func:`radarflow.ops.scenarios_hydra.hydra_scene_experiment`).
 from __future__ import annotations
 
 import math
-import re
 from typing import Any, Literal
 
+import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, field_validator, model_validator
 
-from radarflow.schemas.manifest import EXPERIMENT_RE, ID_RE, TRIAL_RE, _pydantic_errors
+from radarflow.schemas.manifest import EXPERIMENT_RE, ID_RE, TRIAL_RE, validation_messages
 
 EXTENDED_KINDS = ("plane", "polyline", "wall")
 MAX_SCENE_TRIALS = 2000
+
+
+def number_list(text: str) -> list[float]:
+    """``"a,b,c"`` or ``"start:stop:step"`` (stop included) as floats; ``ValueError`` when malformed or empty.
+
+    Examples
+    --------
+    >>> number_list("-30:30:15"), number_list("1, 2.5")
+    ([-30.0, -15.0, 0.0, 15.0, 30.0], [1.0, 2.5])
+    """
+    text = text.strip()
+    try:
+        if ":" in text:
+            a, b, s = (float(x) for x in text.split(":"))
+            if not s > 0:
+                raise ValueError
+            vals = np.round(np.arange(a, b + s / 2, s), 6).tolist()
+        else:
+            vals = [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise ValueError("expected numbers 'a,b,c' or 'start:stop:step'") from None
+    if not vals:
+        raise ValueError("gives no values")
+    return [float(v) for v in vals]
 
 
 class SceneObject(BaseModel):
@@ -102,6 +126,12 @@ class SceneSpec(BaseModel):
     background: bool = False
     objects: list[SceneObject] = Field(default_factory=list)
     trials: dict[str, list[SceneObject]] = Field(min_length=1, max_length=MAX_SCENE_TRIALS)
+    _source: str = PrivateAttr(default="scene")
+
+    @property
+    def source(self) -> str:
+        """Where the scene came from (the file path :func:`parse_scene` was given), for error messages."""
+        return self._source
 
     @field_validator("beams_deg", mode="before")
     @classmethod
@@ -109,12 +139,7 @@ class SceneSpec(BaseModel):
         if isinstance(v, (int, float)):
             return [v]
         if isinstance(v, str):
-            m = re.fullmatch(r"\s*(-?[\d.]+)\s*:\s*(-?[\d.]+)\s*:\s*([\d.]+)\s*", v)
-            if not m or float(m.group(3)) <= 0:
-                raise ValueError(f"expected a list of angles or 'start:stop:step', got {v!r}")
-            a, b, s = (float(g) for g in m.groups())
-            n = int(math.floor((b - a) / s + 1e-9)) + 1
-            return [round(a + i * s, 6) for i in range(max(n, 0))]
+            return number_list(v)  # its ValueError reads "beams_deg: <why> (got '<text>')"
         return v
 
     @field_validator("beams_deg")
@@ -161,9 +186,11 @@ def parse_scene(text: str, source: str = "scene") -> SceneSpec:
         raise ValueError(f"{source}: expected a mapping with 'trials' (and 'objects', 'beams_deg', ...), "
                          f"got {type(data).__name__}")
     try:
-        return SceneSpec.model_validate(data)
+        spec = SceneSpec.model_validate(data)
     except ValidationError as e:
-        raise ValueError(f"{source}: " + "; ".join(_pydantic_errors(e)).replace("Value error, ", "")) from None
+        raise ValueError(f"{source}: " + "; ".join(validation_messages(e)).replace("Value error, ", "")) from None
+    spec._source = source
+    return spec
 
 
-__all__ = ["EXTENDED_KINDS", "SceneObject", "SceneSpec", "parse_scene"]
+__all__ = ["EXTENDED_KINDS", "SceneObject", "SceneSpec", "number_list", "parse_scene"]

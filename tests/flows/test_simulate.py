@@ -201,6 +201,7 @@ def test_scene_file_room_background_and_options(tmp_path):
     ("trials: {}", "trials: Dictionary should have at least 1 item"),
     ("trials: [", "s.yaml: not valid YAML"),
     ("- 1", "expected a mapping with 'trials'"),
+    ("beams_deg: '10:-10:5'\ntrials: {t000: [{id: h, kind: human, x: 1, y: 2}]}", "s.yaml: beams_deg: gives no values \\(got '10:-10:5'\\)"),
 ])
 def test_scene_file_errors_name_the_file_and_field(tmp_path, body, message):
     (tmp_path / "s.yaml").write_text(body)
@@ -215,8 +216,6 @@ def test_scene_file_missing_or_not_given(tmp_path):
         simulate("hydra-scene", tmp_path / "out", overrides={"scene": "nope.yaml"})
     with pytest.raises(ValueError, match="needs --set scene=FILE.yaml"):
         simulate("hydra-scene", tmp_path / "out")
-    with pytest.raises(ValueError, match="has no option 'scene_source'"):
-        simulate("hydra-scene", tmp_path / "out", overrides={"scene_source": "x"})
 
 
 def test_sweep_cache_key_follows_the_scene_file_content(tmp_path):
