@@ -157,10 +157,11 @@ def test_scene_file_writes_what_the_builtin_scenario_writes(tmp_path):
     ov = REDUCED["hydra-fig11"]
     a = simulate("hydra-fig11", tmp_path / "a", seed=2, overrides=ov)
     b = simulate("hydra-scene", tmp_path / "b", seed=2, overrides={**ov, "scene": str(tmp_path / "fig11.yaml")})
-    def data(p):
-        return (p.parent / "raw" / "t000" / "master_0000_data.bin").read_bytes()
+    def files(p):
+        return {f.relative_to(p.parent): f.read_bytes() for f in sorted((p.parent / "raw").rglob("*")) if f.is_file()}
 
-    assert data(a) == data(b)
+    fa = files(a)
+    assert len(fa) >= 4 and fa == files(b)  # every chip's data and idx files
     ma, mb = yaml.safe_load(a.read_text()), yaml.safe_load(b.read_text())
     assert ma["truth"] == mb["truth"] and ma["captures"] == mb["captures"]
     assert [o["id"] for o in mb["truth"][0]["objects"] if o.get("beyond_fov")] == ["c2", "c3"]
