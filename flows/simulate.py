@@ -52,7 +52,7 @@ def file_digests(name: str, overrides: dict[str, str]) -> dict[str, str]:
 
 
 def resolve_files(scenario: Scenario, overrides: dict[str, str]) -> dict[str, Any]:
-    """Overrides with every file option read and parsed (the scenario gets the parsed scene, ops do no I/O)."""
+    """Overrides with every scene-file option read and parsed (the scenario gets the ``SceneSpec``; ops do no I/O)."""
     out: dict[str, Any] = dict(overrides)
     for key in scenario.file_options:
         if key in out:

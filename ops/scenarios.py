@@ -46,8 +46,8 @@ class Scenario:
     fn: ScenarioFn
     options: dict[str, str] = field(default_factory=dict)  # --set key -> help text with default
     file_options: tuple[str, ...] = ()
-    """``--set`` keys that name a file: ``radarflow.flows.simulate`` reads and parses it (ops do no I/O) and
-    hands the scenario the parsed object under the same key."""
+    """``--set`` keys that name a scene file (:mod:`radarflow.schemas.scene`): ``radarflow.flows.simulate``
+    reads and parses it (ops do no I/O) and hands the scenario the parsed ``SceneSpec`` under the same key."""
 
 
 SCENARIOS: dict[str, Scenario] = {}

@@ -43,7 +43,7 @@ from radarflow.ops.scenario_tools import (
 from radarflow.ops.scenarios import SimulatedCapture, SimulatedExperiment, register_scenario
 from radarflow.ops.scene import KIND_DEFAULTS, MATERIALS, PointObject, Polyline, Scene, board, build_arrays
 from radarflow.schemas.conventions import CASCADE_PHASE_STEP_DEG, C, element_table, steering_weights
-from radarflow.schemas.scene import SceneObject, SceneSpec
+from radarflow.schemas.scene import EXTENDED_KINDS, SceneObject, SceneSpec
 
 MODEL = "ti-awr2243-cascade"
 HYDRA_CHIRP = FmcwChirp(77e9, 79e12, 8e6, 256, 5e-6, 5e-6, 40e-6, frame_period_s=0.1)
@@ -440,13 +440,13 @@ def _scene_object(o: SceneObject, where: str) -> PointObject | Polyline:
     """A simulator object from a scene-file entry; unknown kinds and materials raise one line naming ``where``."""
     if o.material is not None and o.material not in MATERIALS:
         raise ValueError(f"{where}.material: {o.material!r} is not a simulator material; valid: {', '.join(sorted(MATERIALS))}")
-    if o.kind in ("plane", "polyline", "wall"):
+    if o.kind in EXTENDED_KINDS:
         return Polyline(o.id, o.kind, tuple((float(a), float(b)) for a, b in o.points),
                         o.material or ("concrete" if o.kind == "wall" else "metal"),
                         float(o.height or (2.5 if o.kind == "wall" else 0.6)), o.role, o.closed, float(o.thickness_m))
     if o.kind not in KIND_DEFAULTS:
         raise ValueError(f"{where}.kind: {o.kind!r} is not a simulator kind; valid: "
-                         f"{', '.join(sorted(KIND_DEFAULTS))}, plane, polyline, wall (use kind: circle with a radius and "
+                         f"{', '.join(sorted(KIND_DEFAULTS) + list(EXTENDED_KINDS))} (use kind: circle with a radius and "
                          f"material for any other compact object)")
     return PointObject(o.id, o.kind, *o.xy(), material=o.material, radius=o.radius, height=o.height, role=o.role)
 
