@@ -105,3 +105,60 @@ def test_scene_file_end_to_end_double_bounce_finds_the_human_outside_the_beam(tm
     err = dict(rows)
     assert err["double-bounce"] < 0.3 and err["triple-bounce"] < 0.3
     assert err["single-bounce"] > 1.0 and err["baseline"] > 1.0
+
+
+def test_written_exact_maps_equal_an_independent_spec_sum(tmp_path, store_root):
+    """What a user comparing the exact twin with their own sums does: read the IQ from the zarr store and the
+    S1 / S2 detections from Parquet, evaluate the SPEC section 1 sums of eqs. 4, 9 and 10 directly (written out
+    here, no radarflow model code), and compare with the ``power_*`` maps the run wrote (``method=exact``,
+    ``window=none``; the multi-bounce maps average |sigma| over the anchors, triple pairs S1 x (S2 + S1))."""
+    import numpy as np
+    import xarray as xr
+
+    from radarflow.flows.simulate import simulate
+
+    s = Store(store_root)
+    s.ingest(simulate("hydra-fig11", tmp_path / "raw", overrides={"chirps": "2"}))
+    (unit,) = plan_units(s, "hydra", "hydra-fig11")
+    out = run_unit(store_root, "hydra", unit, {"method": "exact", "window": "none"}, "adhoc")
+    maps = s.open_product("hydra-fig11", "hydra", out["run_keys"]["triple-bounce"]).load()
+    ds = xr.open_zarr(Path(store_root) / "experiments" / "hydra-fig11", consolidated=False)
+    ds = ds.isel(radar=0, pose=0, orientation=0, trial=0).load()
+
+    c = 299_792_458.0
+    y = ds["iq"].transpose("tx_config", "frame", "chirp", "rx", "sample").values.mean(axis=(1, 2))[0]
+    w = ds["tx_weights"].values[0]
+    tx, rx = ds["tx_pos"].values, ds["rx_pos"].values
+    f0, slope = float(ds["start_freq_hz"].values[0]), float(ds["slope_hz_per_s"])
+    t = float(ds["adc_start_s"]) + np.arange(y.shape[-1]) / float(ds["sample_rate_hz"])
+
+    def dist(a, b):
+        return np.hypot(a[..., 0] - b[..., 0], a[..., 1] - b[..., 1])
+
+    def sigma(tx_legs, rx_legs):  # (T,), (R,) leg lengths -> (1/W) sum_r sum_n y conj(sum_t w_t model_n)
+        tau = (tx_legs[:, None] + rx_legs[None, :])[..., None] / c
+        model = np.exp(2j * np.pi * ((f0 + slope * t) * tau - slope * tau**2 / 2))
+        return np.sum(y * np.einsum("t,trn->rn", w, model).conj()) / y.shape[-1]
+
+    def local(xy_global):  # the radar sits at the origin with yaw 90 deg: local x = global y, local y = -global x
+        return np.array([xy_global[1], -xy_global[0]])
+
+    _, rows = rs.query(Location.parse(store_root), "SELECT variant, x_m, y_m FROM detections")
+    s1 = [local(r[1:]) for r in rows if r[0] == "single-bounce"]
+    s2 = [local(r[1:]) for r in rows if r[0] == "double-bounce"]
+    assert len(s1) >= 1 and len(s2) >= 1
+    rng = np.random.default_rng(0)
+    r_m, az = maps["range_m"].values, np.radians(maps["azimuth_deg"].values)
+    models = {
+        "single_bounce": lambda p: abs(sigma(dist(tx, p), dist(rx, p))) ** 2,
+        "double_bounce": lambda p: np.mean([abs(sigma(dist(tx, a) + dist(a, p), dist(rx, p))) for a in s1]) ** 2,
+        "triple_bounce": lambda p: np.mean([abs(sigma(dist(tx, a) + dist(a, p), dist(p, b) + dist(b, rx)))
+                                            for a in s1 for b in s2 + s1]) ** 2,
+    }
+    for name, direct in models.items():
+        power = maps[f"power_{name}"].values
+        cells = np.argwhere(np.isfinite(power))
+        assert len(cells) > 1000, name
+        for i, j in cells[rng.choice(len(cells), 12, replace=False)]:
+            p = np.array([r_m[i] * np.cos(az[j]), r_m[i] * np.sin(az[j])])
+            assert abs(direct(p) - power[i, j]) <= 1e-5 * np.nanmax(power), (name, r_m[i], np.degrees(az[j]))
