@@ -4,6 +4,12 @@ The file carries exactly SPEC section 3's names; a file built by other tools
 with those names imports too.  Every captured cell becomes one part, with
 ``part.cell = (pose, orientation_deg, trial)``.  Radars, poses, element
 positions and truth come from the file.
+
+Two names may be left out of a file built by other tools, because SPEC makes
+them depend on what the source holds: ``frame_time_s`` (SPEC: "where the
+files hold timestamps"; without it the store holds NaN, as for a raw format
+without timestamps) and the ``source`` attr (provenance, which ingest writes
+afresh from the manifest and ledger in any case).
 """
 
 from __future__ import annotations
@@ -45,6 +51,11 @@ class NativeReader:
         self.path = Path(base_dir) / capture.path
         self.ds = open_native(self.path)
         self.kind = self.ds.attrs.get("kind")
+        self.ds.attrs.setdefault("source", "{}")  # ingest writes its own provenance (module docstring)
+        if self.kind == "fmcw" and "frame_time_s" not in self.ds.variables and "frame_valid" in self.ds.variables:
+            var = FMCW.data_vars["frame_time_s"]  # no timestamps in the file: NaN, as the raw formats without them
+            self.ds["frame_time_s"] = xr.full_like(self.ds["frame_valid"], np.nan, dtype=np.float64).assign_attrs(
+                units=var.units, long_name=var.long_name)
 
     def sources(self) -> list[Path]:
         if self.path.is_dir():

@@ -162,3 +162,29 @@ def test_written_exact_maps_equal_an_independent_spec_sum(tmp_path, store_root):
         for i, j in cells[rng.choice(len(cells), 12, replace=False)]:
             p = np.array([r_m[i] * np.cos(az[j]), r_m[i] * np.sin(az[j])])
             assert abs(direct(p) - power[i, j]) <= 1e-5 * np.nanmax(power), (name, r_m[i], np.degrees(az[j]))
+
+
+@pytest.mark.parametrize("leave_out", [None, "timestamps"])
+def test_native_capture_built_from_spec_alone_runs_hydra(tmp_path, store_root, leave_out):
+    """A cascade capture written by another tool as a SPEC section 3 native file (element table, IF model and
+    beam weights written out from SPEC's text, no radarflow code) ingests and runs: the target at 40 deg,
+    outside the 0 deg beam, is found by double bounce within 0.1 m and missed by single bounce. SPEC holds
+    ``frame_time_s`` only "where the files hold timestamps", so a file without it (and without the ``source``
+    provenance attr, which ingest writes itself) imports with NaN times."""
+    import numpy as np
+    from helpers_native import spec_fmcw_cascade, write_native_experiment  # tests/catalog, on the path (conftest)
+
+    ds = spec_fmcw_cascade()
+    if leave_out:
+        ds = ds.drop_vars("frame_time_s")
+        del ds.attrs["source"]
+    s = Store(store_root)
+    s.ingest(write_native_experiment(tmp_path / "raw", ds, "hand-fmcw"))
+    assert np.isnan(s.open("hand-fmcw")["frame_time_s"].values).all() == bool(leave_out)
+    (unit,) = plan_units(s, "hydra", "hand-fmcw")
+    run_unit(store_root, "hydra", unit, {}, "adhoc")
+    _, rows = rs.query(Location.parse(store_root), "SELECT variant, value FROM metrics WHERE metric = "
+                                                   "'localization_error' AND target_id = 'h1'")
+    err = dict(rows)
+    assert err["double-bounce"] < 0.1 and err["triple-bounce"] < 0.1
+    assert err["single-bounce"] > 1.0
