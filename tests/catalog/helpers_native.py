@@ -68,6 +68,22 @@ def write_native_experiment(folder, ds, name, fmt_path="data.zarr"):
     return folder / "experiment.yaml"
 
 
+C_M_S = 299_792_458.0
+
+
+def dist(a, b):
+    """Euclidean distances between (..., 2) point arrays."""
+    return np.hypot(a[..., 0] - b[..., 0], a[..., 1] - b[..., 1])
+
+
+def spec_if(tx_legs, rx_legs, w, f0, slope, t):
+    """SPEC section 1's IF model written out (no radarflow code): ``sum_t w_t model_n(L_tr)`` as (R, N), with
+    ``L_tr = tx_legs[t] + rx_legs[r]`` and ``model_n(L) = exp(+j 2 pi (f_n tau - S tau^2 / 2))``."""
+    tau = (tx_legs[:, None] + rx_legs[None, :])[..., None] / C_M_S
+    model = np.exp(2j * np.pi * ((f0 + slope * t) * tau - slope * tau**2 / 2))
+    return np.einsum("t,trn->rn", w, model)
+
+
 def spec_fmcw_cascade(reflector=(2.0, 0.0), target=(2.5, 40.0), beams=(0.0,), n_frame=2, n_chirp=2, seed=0,
                       experiment="hand-fmcw"):
     """A TI cascade capture built from SPEC's text alone (section 1's element table, IF model and beam weights).
@@ -77,14 +93,13 @@ def spec_fmcw_cascade(reflector=(2.0, 0.0), target=(2.5, 40.0), beams=(0.0,), n_
     double-bounce paths radar -> reflector -> target -> radar and back (0.3 of the amplitude), with exact
     per-element path lengths, plus complex noise.  Truth marks the target beyond the field of view.
     """
-    c = 299_792_458.0
     f0, slope, fs, n, t_adc = 77e9, 79e12, 8e6, 256, 5e-6
-    half = c / 76.8e9 / 2
+    half = C_M_S / 76.8e9 / 2
     tx_idx = np.array([11, 10, 9, 32, 28, 24, 20, 16, 12, 8, 4, 0])
     rx_idx = np.array([11, 12, 13, 14, 50, 51, 52, 53, 46, 47, 48, 49, 0, 1, 2, 3])
     tx = np.stack([np.zeros(12), -(tx_idx - 16) * half], -1)
     rx = np.stack([np.zeros(16), -(rx_idx - 26.5) * half], -1)
-    lam_c = c / (f0 + slope * (t_adc + n / (2 * fs)))
+    lam_c = C_M_S / (f0 + slope * (t_adc + n / (2 * fs)))
     w = np.zeros((len(beams), 12), complex)
     for k, b in enumerate(beams):  # TX4..TX12 (the azimuth row); TX1..TX3 are elevated and stay silent
         w[k, 3:] = np.exp(2j * np.pi * tx[3:, 1] * np.sin(np.radians(b)) / lam_c)
@@ -93,9 +108,6 @@ def spec_fmcw_cascade(reflector=(2.0, 0.0), target=(2.5, 40.0), beams=(0.0,), n_
     def polar(r, a):
         return r * np.array([np.cos(np.radians(a)), np.sin(np.radians(a))])
 
-    def dist(a, b):
-        return np.hypot(a[..., 0] - b[..., 0], a[..., 1] - b[..., 1])
-
     a, p = polar(*reflector), polar(*target)
     paths = [(dist(tx, a), dist(rx, a), 1.0), (dist(tx, p), dist(rx, p), 1.0),
              (dist(tx, a) + dist(a, p), dist(rx, p), 0.3), (dist(tx, p), dist(p, a) + dist(a, rx), 0.3)]
@@ -103,9 +115,7 @@ def spec_fmcw_cascade(reflector=(2.0, 0.0), target=(2.5, 40.0), beams=(0.0,), n_
     iq = np.zeros((1, 1, 1, 1, len(beams), n_frame, n_chirp, 16, n), complex)
     for k in range(len(beams)):
         for lt, lr, amp in paths:
-            tau = (lt[:, None] + lr[None, :])[..., None] / c
-            model = np.exp(2j * np.pi * ((f0 + slope * t) * tau - slope * tau**2 / 2))
-            iq[0, 0, 0, 0, k] += 100 * amp * np.einsum("t,trn->rn", w[k], model)
+            iq[0, 0, 0, 0, k] += 100 * amp * spec_if(lt, lr, w[k], f0, slope, t)
     iq += 0.5 * (rng.standard_normal(iq.shape) + 1j * rng.standard_normal(iq.shape))
 
     def v(dims, data, units="1"):

@@ -114,6 +114,7 @@ def test_written_exact_maps_equal_an_independent_spec_sum(tmp_path, store_root):
     ``window=none``; the multi-bounce maps average |sigma| over the anchors, triple pairs S1 x (S2 + S1))."""
     import numpy as np
     import xarray as xr
+    from helpers_native import dist, spec_if  # tests/catalog, on the path (conftest): SPEC's model written out
 
     from radarflow.flows.simulate import simulate
 
@@ -125,20 +126,14 @@ def test_written_exact_maps_equal_an_independent_spec_sum(tmp_path, store_root):
     ds = xr.open_zarr(Path(store_root) / "experiments" / "hydra-fig11", consolidated=False)
     ds = ds.isel(radar=0, pose=0, orientation=0, trial=0).load()
 
-    c = 299_792_458.0
     y = ds["iq"].transpose("tx_config", "frame", "chirp", "rx", "sample").values.mean(axis=(1, 2))[0]
     w = ds["tx_weights"].values[0]
     tx, rx = ds["tx_pos"].values, ds["rx_pos"].values
     f0, slope = float(ds["start_freq_hz"].values[0]), float(ds["slope_hz_per_s"])
     t = float(ds["adc_start_s"]) + np.arange(y.shape[-1]) / float(ds["sample_rate_hz"])
 
-    def dist(a, b):
-        return np.hypot(a[..., 0] - b[..., 0], a[..., 1] - b[..., 1])
-
     def sigma(tx_legs, rx_legs):  # (T,), (R,) leg lengths -> (1/W) sum_r sum_n y conj(sum_t w_t model_n)
-        tau = (tx_legs[:, None] + rx_legs[None, :])[..., None] / c
-        model = np.exp(2j * np.pi * ((f0 + slope * t) * tau - slope * tau**2 / 2))
-        return np.sum(y * np.einsum("t,trn->rn", w, model).conj()) / y.shape[-1]
+        return np.sum(y * spec_if(tx_legs, rx_legs, w, f0, slope, t).conj()) / y.shape[-1]
 
     def local(xy_global):  # the radar sits at the origin with yaw 90 deg: local x = global y, local y = -global x
         return np.array([xy_global[1], -xy_global[0]])
