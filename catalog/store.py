@@ -34,6 +34,7 @@ import os
 import shutil
 import threading
 import time
+import warnings
 import zipfile
 from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
@@ -54,6 +55,11 @@ from radarflow.catalog.version import code_version
 from radarflow.schemas.conventions import element_table
 from radarflow.schemas.datasets import CELL_DIMS, KIND_SCHEMA, SCHEMA_VERSION, stamp_attrs
 from radarflow.schemas.manifest import Manifest, ManifestError, load_manifest
+
+# zarr's local store writes each metadata file as ``<name>.<uuid>.partial`` and renames it; a group listing that
+# runs meanwhile (another task of a sweep writing the same store) sees the temporary file, skips it and warns.
+# Nothing is wrong and nothing is skipped that exists, so that one message is not shown.
+warnings.filterwarnings("ignore", message=r"Object at .*\.partial is not recognized as a component of a Zarr hierarchy")
 
 CHUNK_TARGET_BYTES = 32 * 2**20
 LOCK_STALE_S = 6 * 3600

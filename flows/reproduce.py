@@ -23,12 +23,56 @@ from radarflow.catalog.store import Store
 from radarflow.ops.stats import bootstrap_ci, p90, ratio_ci
 from radarflow.schemas.conventions import global_to_local
 
+HELDOUT_RNG_SEED = 2026  # drawn once, 2026-12-21, before any run on these scenes; never changed since
 
-def _plan(alg: str, quick: bool) -> dict:
+
+def heldout_scenes(folder: Path, n_scenes: int = 6, n_trials: int = 8) -> list[Path]:
+    """Write the held-out Hydra scene files (docs/scenes.md format) into ``folder``; their paths.
+
+    Open rooms the paper's figures do not show and no default was chosen on:
+    scene ``k`` has ``1 + k // 2`` reflectors (metal cylinder, trashcan or
+    chair, 1.5-3.2 m) inside the transmit sector, a single beam at 0 deg for
+    even ``k`` (reflectors within +-3 deg) and a -20..20 deg sweep for odd
+    ``k`` (within +-18 deg), and ``n_trials`` trials of one human at 1.5-4 m
+    and 40-85 deg to either side, outside every beam's main lobe.  The draw
+    is fixed by :data:`HELDOUT_RNG_SEED`, so every run simulates the same
+    scenes (the simulation seed varies the noise and surface roughness).
+    """
+    rng = np.random.default_rng(HELDOUT_RNG_SEED)
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for k in range(n_scenes):
+        beams: list[float] | str = [0] if k % 2 == 0 else "-20:20:10"
+        span = 3 if k % 2 == 0 else 18
+        objects = []
+        for i in range(1 + k // 2):
+            kind = ["cylinder", "trashcan", "chair"][rng.integers(3)]
+            objects.append({"id": f"r{i}", "kind": kind, "range_m": float(np.round(rng.uniform(1.5, 3.2), 2)),
+                            "azimuth_deg": float(np.round(rng.uniform(-span, span), 1)), "role": "reflector"})
+        trials = {}
+        for t in range(n_trials):
+            side = rng.choice([-1, 1])
+            az = float(np.round(side * rng.uniform(40, 85), 1))
+            trials[f"t{t}"] = [{"id": "h", "kind": "human", "range_m": float(np.round(rng.uniform(1.5, 4.0), 2)),
+                                "azimuth_deg": az}]
+        doc = {"experiment": f"hydra-heldout-{k}", "description": "held-out open room (flows/reproduce.py)",
+               "beams_deg": beams, "objects": objects, "trials": trials}
+        path = folder / f"heldout{k}.yaml"
+        text = yaml.safe_dump(doc, sort_keys=False)
+        if not path.exists() or path.read_text() != text:
+            path.write_text(text)
+        paths.append(path)
+    return paths
+
+
+def _plan(alg: str, quick: bool, workdir: Path = Path(".cache")) -> dict:
     if alg == "hydra":
         grid = {"grid_step_m": "1.0"} if quick else {}
         seeds = [0] if quick else [0, 1]
         exps = [{"scenario": f"hydra-fig12-setup{k}", "seeds": seeds, "set": grid} for k in (1, 2, 3)]
+        # held-out open rooms: the same pipeline on scenes no default was chosen on
+        exps += [{"scenario": "hydra-scene", "seeds": seeds, "set": {"scene": str(p)}}
+                 for p in heldout_scenes(workdir / "heldout-scenes")]
         exps += [{"scenario": "hydra-fig9", "seeds": seeds}, {"scenario": "hydra-fig11", "seeds": seeds}]
         # Fig. 16(a): double-bounce RSS over range, per reflector material (Fig. 14(a) setup)
         exps += [{"scenario": "hydra-fig14", "seeds": [0], "set": {"setup": "a", "reflector": k}}
@@ -71,9 +115,9 @@ def reproduce(alg: str, store_url: str, *, quick: bool = False, scheduler: str |
     from radarflow.flows.sweeps import run_sweep
 
     sweep_id = f"reproduce-{alg}{'-quick' if quick else ''}"
-    spec = {"sweep_id": sweep_id, **_plan(alg, quick)}
     workdir = workdir or Path(".cache")
     workdir.mkdir(parents=True, exist_ok=True)
+    spec = {"sweep_id": sweep_id, **_plan(alg, quick, workdir)}
     spec_path = workdir / f"{sweep_id}.yaml"
     spec_path.write_text(yaml.safe_dump(spec, sort_keys=False))
     run_sweep(spec_path, store_url, scheduler=scheduler, resume=True, progress=True)
@@ -114,6 +158,7 @@ def analyse_hydra(store: Store, sweep_id: str) -> list[dict]:
     rows = _metrics(store, sweep_id, "localization_error")
     flags: dict[str, dict] = {}
     errs: dict[str, list[float]] = {}
+    held: dict[str, list[float]] = {}
     special: dict[str, list[float]] = {"fig9-h2-double": [], "fig11-c3-triple": []}
     for exp, trial, variant, tid, val in rows:
         if exp not in flags:
@@ -121,6 +166,8 @@ def analyse_hydra(store: Store, sweep_id: str) -> list[dict]:
         obj = flags[exp].get((trial, tid), {})
         if exp.startswith("hydra-fig12") and obj.get("beyond_fov"):
             errs.setdefault(variant, []).append(val)
+        if exp.startswith("hydra-scene") and obj.get("beyond_fov"):
+            held.setdefault(variant, []).append(val)
         if exp.startswith("hydra-fig9") and obj.get("beyond_fov") and variant == "double-bounce":
             special["fig9-h2-double"].append(val)
         if exp.startswith("hydra-fig11") and variant == "triple-bounce" and tid.lower().startswith("c3"):
@@ -140,6 +187,7 @@ def analyse_hydra(store: Store, sweep_id: str) -> list[dict]:
         vals = [r[4] for r in prec if r[2] == v and r[0].startswith("hydra-fig12") and np.isfinite(r[4])]
         if vals:
             out.append(_row(f"precision@0.3 m, {v}", bootstrap_ci(vals, np.mean), "target >= 0.5"))
+    out += heldout_rows(held, [r for r in prec if r[0].startswith("hydra-scene")])
     strict = _strict_precision(store, sweep_id)
     for v in ("double-bounce", "triple-bounce"):
         if strict.get(v):
@@ -151,6 +199,28 @@ def analyse_hydra(store: Store, sweep_id: str) -> list[dict]:
     out += fig12_geometry_rows(rows, _fig12_geometry(store, flags))
     out += fig17_rows(rows, {e: _fig17_key(store, e) for e in {r[0] for r in rows if r[0].startswith("hydra-fig17")}})
     out += _fig16_power_law(store, {r[0] for r in rows if r[0].startswith("hydra-fig14")})
+    return out
+
+
+def heldout_rows(errs: dict[str, list[float]], prec: list[tuple]) -> list[dict]:
+    """The Fig. 12 statistics on the held-out open rooms (:func:`heldout_scenes`), every target beyond the FoV."""
+    out = []
+    for v in ("single-bounce", "double-bounce", "triple-bounce"):
+        if v in errs:
+            out.append(_row(f"held-out open rooms: median error, {v}", bootstrap_ci(errs[v]), "", "m", "heldout"))
+            out.append(_row(f"held-out open rooms: p90 error, {v}", bootstrap_ci(errs[v], p90), "", "m", "heldout"))
+            found = np.asarray(errs[v]) < FIG12_FOUND_M
+            out.append(_row(f"held-out open rooms: found within {FIG12_FOUND_M} m, {v}",
+                            (int(found.sum()), float("nan"), float("nan")), f"of {len(found)}", "", "heldout"))
+    for v, paper in (("double-bounce", "2x (Fig. 12's target >= 2)"), ("triple-bounce", "10x (Fig. 12's target >= 5)")):
+        if "single-bounce" in errs and v in errs:
+            out.append(_row(f"held-out open rooms: median single / {v.split('-')[0]}",
+                            ratio_ci(errs["single-bounce"], errs[v]), paper, "", "heldout"))
+    for v in ("double-bounce", "triple-bounce"):
+        vals = [r[4] for r in prec if r[2] == v and np.isfinite(r[4])]
+        if vals:
+            out.append(_row(f"held-out open rooms: precision@0.3 m, {v}", bootstrap_ci(vals, np.mean),
+                            "target >= 0.5", "", "heldout"))
     return out
 
 

@@ -180,7 +180,6 @@ Interpretations and additions, written down (the figures quoted were measured be
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass
 from typing import Literal
 
@@ -707,10 +706,10 @@ def _combine(tcrs, shape, cols) -> tuple[np.ndarray, np.ndarray]:
     tcr_full = np.full(shape, np.nan)
     pow_full = np.full(shape, np.nan)
     if tcrs:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN cells stay NaN
-            tcr_full[:, cols] = np.nanmax(np.stack([t for t, _ in tcrs]), axis=0)
-            pow_full[:, cols] = np.nanmax(np.stack([p for _, p in tcrs]), axis=0)
+        # fmax ignores NaN and leaves all-NaN cells NaN without nanmax's RuntimeWarning (silencing that with
+        # warnings.catch_warnings is not thread-safe, and the units run on dask's threads)
+        tcr_full[:, cols] = np.fmax.reduce(np.stack([t for t, _ in tcrs]), axis=0)
+        pow_full[:, cols] = np.fmax.reduce(np.stack([p for _, p in tcrs]), axis=0)
     return tcr_full, pow_full
 
 

@@ -50,3 +50,40 @@ def test_fig12_geometry_rows_split_by_where_the_human_stands():
         "fig12 setup 1, around the corner (n=1): median error, triple-bounce": pytest.approx(0.4),
         "fig12 setup 1, around the corner (n=1): found within 0.5 m, triple-bounce": 1.0,
     }
+
+
+def test_heldout_scenes_are_fixed_valid_and_beyond_the_fov(tmp_path):
+    from radarflow.flows.reproduce import heldout_scenes
+    from radarflow.ops.scenarios_hydra import _beyond, _scene_object
+    from radarflow.ops.scene import Scene
+    from radarflow.schemas.scene import parse_scene
+
+    paths = heldout_scenes(tmp_path)
+    assert [p.name for p in paths] == [f"heldout{k}.yaml" for k in range(6)]
+    specs = [parse_scene(p.read_text(), str(p)) for p in paths]
+    # the draw is fixed: the first reflector and human of scene 0 as recorded when the set was drawn
+    r0 = specs[0].objects[0]
+    assert (r0.kind, r0.range_m, r0.azimuth_deg) == ("chair", 2.59, -0.2) or pytest.fail(f"scene 0 changed: {r0}")
+    assert [len(s.objects) for s in specs] == [1, 1, 2, 2, 3, 3]
+    for spec in specs:
+        assert len(spec.trials) == 8
+        env = tuple(_scene_object(o, "o") for o in spec.objects)
+        for objs in spec.trials.values():
+            beyond = _beyond(Scene(env + tuple(_scene_object(o, "t") for o in objs)), [float(b) for b in spec.beams_deg])
+            assert beyond["h"], f"{spec.experiment}: the human must stand outside every beam's main lobe"
+    mtime = paths[0].stat().st_mtime_ns
+    assert heldout_scenes(tmp_path)[0].stat().st_mtime_ns == mtime  # unchanged files are not rewritten
+
+
+def test_heldout_rows_report_the_ratios_and_precision():
+    from radarflow.flows.reproduce import heldout_rows
+
+    errs = {"single-bounce": [2.0, 2.0, 3.0], "double-bounce": [1.0, 1.0, 0.4], "triple-bounce": [0.2, 0.2, 0.3]}
+    prec = [("hydra-scene-s0-x", "t0", "double-bounce", None, 0.5), ("hydra-scene-s0-x", "t1", "double-bounce", None,
+            float("nan"))]
+    out = {r["quantity"]: r["value"] for r in heldout_rows(errs, prec)}
+    assert out["held-out open rooms: median single / double"] == pytest.approx(2.0)
+    assert out["held-out open rooms: median single / triple"] == pytest.approx(10.0)
+    assert out["held-out open rooms: found within 0.5 m, triple-bounce"] == 3
+    assert out["held-out open rooms: precision@0.3 m, double-bounce"] == pytest.approx(0.5)
+    assert "held-out open rooms: precision@0.3 m, triple-bounce" not in out
