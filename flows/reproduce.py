@@ -209,9 +209,9 @@ def heldout_rows(errs: dict[str, list[float]], prec: list[tuple]) -> list[dict]:
         if v in errs:
             out.append(_row(f"held-out open rooms: median error, {v}", bootstrap_ci(errs[v]), "", "m", "heldout"))
             out.append(_row(f"held-out open rooms: p90 error, {v}", bootstrap_ci(errs[v], p90), "", "m", "heldout"))
-            found = np.asarray(errs[v]) < FIG12_FOUND_M
-            out.append(_row(f"held-out open rooms: found within {FIG12_FOUND_M} m, {v}",
-                            (int(found.sum()), float("nan"), float("nan")), f"of {len(found)}", "", "heldout"))
+            found = (np.asarray(errs[v]) < FIG12_FOUND_M).astype(float)
+            out.append(_row(f"held-out open rooms (n={len(found)}): found within {FIG12_FOUND_M} m, {v}",
+                            bootstrap_ci(found, np.mean), "", "", "heldout"))
     for v, paper in (("double-bounce", "2x (Fig. 12's target >= 2)"), ("triple-bounce", "10x (Fig. 12's target >= 5)")):
         if "single-bounce" in errs and v in errs:
             out.append(_row(f"held-out open rooms: median single / {v.split('-')[0]}",

@@ -84,6 +84,7 @@ def test_heldout_rows_report_the_ratios_and_precision():
     out = {r["quantity"]: r["value"] for r in heldout_rows(errs, prec)}
     assert out["held-out open rooms: median single / double"] == pytest.approx(2.0)
     assert out["held-out open rooms: median single / triple"] == pytest.approx(10.0)
-    assert out["held-out open rooms: found within 0.5 m, triple-bounce"] == 3
+    assert out["held-out open rooms (n=3): found within 0.5 m, triple-bounce"] == pytest.approx(1.0)
+    assert out["held-out open rooms (n=3): found within 0.5 m, double-bounce"] == pytest.approx(1 / 3)
     assert out["held-out open rooms: precision@0.3 m, double-bounce"] == pytest.approx(0.5)
     assert "held-out open rooms: precision@0.3 m, triple-bounce" not in out
