@@ -61,9 +61,10 @@ def test_heldout_scenes_are_fixed_valid_and_beyond_the_fov(tmp_path):
     paths = heldout_scenes(tmp_path)
     assert [p.name for p in paths] == [f"heldout{k}.yaml" for k in range(6)]
     specs = [parse_scene(p.read_text(), str(p)) for p in paths]
-    # the draw is fixed: the first reflector and human of scene 0 as recorded when the set was drawn
-    r0 = specs[0].objects[0]
-    assert (r0.kind, r0.range_m, r0.azimuth_deg) == ("chair", 2.59, -0.2) or pytest.fail(f"scene 0 changed: {r0}")
+    # the draw is fixed: scene 0's reflector and first human as recorded when the set was drawn
+    r0, h0 = specs[0].objects[0], specs[0].trials["t0"][0]
+    assert (r0.kind, r0.range_m, r0.azimuth_deg) == ("chair", 2.59, -0.2), f"scene 0 changed: {r0}"
+    assert (h0.range_m, h0.azimuth_deg) == (2.39, -56.7), f"scene 0 changed: {h0}"
     assert [len(s.objects) for s in specs] == [1, 1, 2, 2, 3, 3]
     for spec in specs:
         assert len(spec.trials) == 8
