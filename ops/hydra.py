@@ -805,12 +805,14 @@ def hydra_localize(cell: xr.Dataset, params: HydraParams, *, background: xr.Data
 
 def _maps_dataset(maps, grid: PolarGrid, unit: str, pose_xy, yaw: float, params: HydraParams) -> xr.Dataset:
     data = {}
+    what = {"single-bounce": "|sigma_p|^2 (eq. 4)", "double-bounce": "(mean over anchors p of |sigma_p;p'|)^2 (eq. 9)",
+            "triple-bounce": "(mean over anchor pairs (p, p') of |sigma_p;p'';p'|)^2 (eq. 10)"}
     for name, (tcr, power) in maps.items():
         key = name.replace("-", "_")
         data[f"tcr_{key}"] = (("range", "azimuth"), tcr.astype(np.float32),
                               {"units": unit, "long_name": f"{name} OS-CFAR target-to-clutter ratio"})
         data[f"power_{key}"] = (("range", "azimuth"), power.astype(np.float32),
-                                {"units": "1", "long_name": f"{name} matched-filter power |sigma|^2"})
+                                {"units": "1", "long_name": f"{name} matched-filter power {what.get(name, '|sigma|^2')}"})
     return xr.Dataset(
         data,
         coords={
@@ -819,7 +821,10 @@ def _maps_dataset(maps, grid: PolarGrid, unit: str, pose_xy, yaw: float, params:
                             {"units": "degree", "long_name": "azimuth, radar-local, CCW from boresight"}),
         },
         attrs={"pose_x_m": float(pose_xy[0]), "pose_y_m": float(pose_xy[1]), "yaw_deg": float(yaw),
-               "cfar_scale": params.cfar_scale, "method": params.method},
+               "cfar_scale": params.cfar_scale, "method": params.method, "window": params.window,
+               # so that a map read back from the store says which sum it holds
+               "matched_filter": "(1/W) sum_n taps_n y_n conj(model_n(L)), SPEC section 1, taps = the fast-time "
+                                 "window (all 1 for window=none: the plain SPEC sum)"},
     )
 
 

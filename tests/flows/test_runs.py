@@ -123,6 +123,7 @@ def test_written_exact_maps_equal_an_independent_spec_sum(tmp_path, store_root):
     (unit,) = plan_units(s, "hydra", "hydra-fig11")
     out = run_unit(store_root, "hydra", unit, {"method": "exact", "window": "none"}, "adhoc")
     maps = s.open_product("hydra-fig11", "hydra", out["run_keys"]["triple-bounce"]).load()
+    assert (maps.attrs["method"], maps.attrs["window"]) == ("exact", "none")  # the map says which sum it holds
     ds = xr.open_zarr(Path(store_root) / "experiments" / "hydra-fig11", consolidated=False)
     ds = ds.isel(radar=0, pose=0, orientation=0, trial=0).load()
 

@@ -186,6 +186,20 @@ def test_scene_file_room_background_and_options(tmp_path):
     assert (h.x, h.y) == pytest.approx((-0.75, -1.299), abs=1e-3)
 
 
+def test_second_example_scene_sweeps_seven_beams_with_every_person_beyond_the_sector(tmp_path):
+    """``docs/scenes/office-sweep.yaml`` is what its comments and docs/scenes.md say: 7 beams, a background
+    trial, two people in trial ``two``, every person outside every beam's main lobe, the reflectors inside."""
+    scene = Path(__file__).parents[2] / "docs" / "scenes" / "office-sweep.yaml"
+    m = load_manifest(simulate("hydra-scene", tmp_path / "out", overrides={**HYDRA_SMALL, "scene": str(scene)}))
+    assert m.experiment == "office-sweep"
+    assert [c.trial for c in m.captures] == ["left", "right", "two", "near", "bg"]
+    assert all(c.options["beam_azimuth_deg"] == [-15.0, -10.0, -5.0, 0.0, 5.0, 10.0, 15.0] for c in m.captures)
+    people = {t.trial: [o for o in t.objects if o.kind == "human"] for t in m.truth}
+    assert [len(people[t]) for t in ("left", "right", "two", "near")] == [1, 1, 2, 1]
+    assert all(o.beyond_fov for ps in people.values() for o in ps)
+    assert not any(o.beyond_fov for t in m.truth for o in t.objects if o.id in ("can", "pole"))
+
+
 @pytest.mark.parametrize("body, message", [
     ("trials: {t000: [{id: h, kind: human, x: 1, y: 2, material: gold}]}",
      r"s.yaml: trials.t000\[0\].material: 'gold' is not a simulator material; valid: brick, "),
