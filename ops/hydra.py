@@ -17,7 +17,8 @@ Pipeline (per TX configuration = transmit beam ``w_TX``; section 4.3.7):
    default, see ``mainlobe_scope`` below).  Excluded cells are not evaluated
    and are left out of the CFAR training cells.
 3. **Triple bounce** (4.3.3): ``(1/|S1 x S2'|) sum |sigma_{p;p'';p'}|`` from
-   eq. (10) over 360 deg; ``p''`` excluded near S1 and S2.
+   eq. (10) over 360 deg; ``p''`` excluded near S1 and S2; detections that the
+   known paths' modelled leakage explains are dropped (below).
 4. The detection set of every stage is the union over beams (detections
    closer than ``merge_radius_m`` merged, the strongest kept), capped at the
    ``cap`` strongest (the paper's ``|S_n| <= 6``), and is the anchor set of
@@ -100,6 +101,27 @@ Interpretations and additions, written down (the figures quoted were measured be
   detections had served as receive anchors of stage 3 whose circles passed
   near the human by chance.  Left off so the headline figures stay those of
   the paper's pipeline; ``--param leakage_factor=2`` turns it on.
+* Known-path leakage (triple bounce, ``triple_leakage_factor``, default 2, i.e.
+  +3 dB of margin, chosen before measuring; ``0`` switches it off): the
+  triple-bounce map resolves only path length, so the double-bounce paths
+  of the humans and objects already in S2 (radar -> a -> x -> radar and
+  radar -> x -> a -> radar, a in S1) light it wherever a pair's path length
+  matches theirs, and the ``0.5 x max TCR`` rule then reports those cells.
+  Per beam, the S1 objects (refined off the grid, :func:`refine_peak`, in the
+  beam that lights each most) and those double-bounce paths are fitted to the
+  data by least squares with exact per-element lengths
+  (:func:`known_paths_basis`, :func:`known_paths_model`), the fitted data are
+  imaged with eq. 10 at the beam's triple-bounce detections, and a detection
+  below ``triple_leakage_factor`` times that predicted power is dropped.  The
+  maps are unchanged.  Measured 2026-12-21 (seventh session, harness on the
+  ``reproduce hydra`` scenes): Fig. 12, seeds 0-1, triple-bounce precision
+  0.13 -> 0.23 (setup 3: 0.27 / 0.21 -> 0.47 / 0.39), the triple-bounce
+  median 0.65 -> 0.68 m (one staircase target, 0.47 -> 0.76 m: a detection
+  0.47 m from the human, not within 0.3 m, had been such a leakage cell);
+  held-out open rooms (96 targets) triple-bounce precision 0.19 -> 0.27 with
+  every error unchanged; Figs. 9, 11 and 17 errors unchanged.  Modelling
+  the S1 echoes alone (without the S2 double-bounce paths) changed nothing,
+  so the leakage is the double-bounce paths'.
 * Receive-sidelobe suppression (double bounce): the map resolves angle with
   the receive array only, and the cascade's receive array is sparse
   (SPEC section 1), so a strong double-bounce object repeats at the receive
@@ -243,6 +265,10 @@ class HydraParams(pydantic.BaseModel, extra="forbid"):
     leakage_factor: float = pydantic.Field(
         0.0, ge=0, description="double bounce: drop a detection whose power is below this factor x the power that "
                                "the S1 objects' own single-bounce echoes, modelled, give at that cell; 0: off")
+    triple_leakage_factor: float = pydantic.Field(
+        2.0, ge=0, description="triple bounce: drop a detection whose power is below this factor x the power that "
+                               "the known paths (S1 echoes, S2 double-bounce paths), fitted and modelled, give at "
+                               "that cell; 0: off")
     iso_delay_exclusion_m: float = pydantic.Field(0.3, ge=0)
     iso_delay_single_echoes: bool = pydantic.Field(
         False, description="double bounce: also exclude the iso-delay contours of every S1 object's own echo, "
@@ -606,12 +632,16 @@ def _single_models(xy: np.ndarray, weights: np.ndarray, elements: Elements, chir
 
 
 def refine_peak(y: np.ndarray, weights: np.ndarray, elements: Elements, chirp: Chirp, xy: np.ndarray,
-                range_step_m: float, azimuth_step_deg: float, *, levels: int = 3, n: int = 5) -> np.ndarray:
+                range_step_m: float, azimuth_step_deg: float, *, levels: int = 3, n: int = 5,
+                norm: Literal["exact", "centre"] = "exact") -> np.ndarray:
     """The point near ``xy`` (local frame) that best fits a point echo, off the grid.
 
     Maximises the normalised eq. 4 output ``|sigma(q)| / ||m_q||`` (exact twin; the unnormalised map
     also carries the TX pattern's gain towards ``q``, which pulls its peak off a point by a few tenths of a
-    degree).
+    degree).  ``norm="centre"`` takes ``||m_q||`` from the TX array factor at the band centre,
+    ``|sum_t w_t exp(+j 2 pi |t - q| / lambda_c)|`` (every receive element and sample has the same
+    magnitude up to the band's spread of frequencies), 50x cheaper than the exact norm over the model
+    vectors.
 
     ``levels`` rounds of an ``n x n`` polar search around the current best, each spanning one grid cell
     (``range_step_m`` x ``azimuth_step_deg``) of the previous round's spacing.
@@ -622,8 +652,13 @@ def refine_peak(y: np.ndarray, weights: np.ndarray, elements: Elements, chirp: C
     for _ in range(levels):
         rr, aa = np.meshgrid(best[0] + np.linspace(-dr, dr, n) / 2, best[1] + np.linspace(-da, da, n) / 2, indexing="ij")
         pts = np.stack([rr * np.cos(aa), rr * np.sin(aa)], -1).reshape(-1, 2)
-        norm = np.sqrt((np.abs(_single_models(pts, weights, elements, chirp)) ** 2).sum(axis=(1, 2)))
-        k = int(np.argmax(np.abs(single_bounce(y, weights, elements, chirp, pts, method="exact")) / norm))
+        if norm == "exact":
+            size = np.sqrt((np.abs(_single_models(pts, weights, elements, chirp)) ** 2).sum(axis=(1, 2)))
+        else:
+            lam = C / chirp.ref_freq_hz
+            d = np.hypot(*(pts[:, None, :] - elements.tx_pos[None]).transpose(2, 0, 1))  # (P, T)
+            size = np.abs(np.exp(2j * np.pi * d / lam) @ np.asarray(weights, complex))
+        k = int(np.argmax(np.abs(single_bounce(y, weights, elements, chirp, pts, method="exact")) / size))
         best = (float(rr.ravel()[k]), float(aa.ravel()[k]))
         dr, da = dr / (n - 1) * 2, da / (n - 1) * 2
     return np.array([best[0] * np.cos(best[1]), best[0] * np.sin(best[1])])
@@ -669,6 +704,57 @@ def _leakage_filter(dets: list[_Det], y: np.ndarray, beam: _Beam, elements: Elem
     return [d for d, lk in zip(dets, leak) if d.power >= params.leakage_factor * lk]
 
 
+def _refined_s1(ym, beams: list[_Beam], elements: Elements, s1: list[_Det], params: HydraParams) -> np.ndarray:
+    """S1 positions refined off the grid (:func:`refine_peak`), each in the beam that lights it most: (Q, 2)."""
+    out = []
+    az = np.array([a.azimuth_deg for a in s1])
+    gain = np.array([beam_pattern(b.weights, elements.tx_pos, b.wavelength_m, az) / b.peak_gain for b in beams])
+    for a, g in zip(s1, gain.T):
+        b = beams[int(np.argmax(g))]
+        out.append(refine_peak(ym[b.config], b.weights, elements, b.chirp, a.xy, params.range_step_m,
+                               params.azimuth_step_deg, norm="centre"))
+    return np.array(out).reshape(-1, 2)
+
+
+def known_paths_basis(q1: np.ndarray, s2: np.ndarray, elements: Elements, chirp: Chirp) -> np.ndarray:
+    """Per-element SPEC section 1 IF model of the paths the first two stages explain: (K, T, R, W).
+
+    The paths are the S1 objects' own echoes (radar -> q -> radar, q in ``q1``) and, for every S2
+    object ``x`` and S1 object ``a``, the double-bounce paths radar -> a -> x -> radar and
+    radar -> x -> a -> radar, with exact per-element lengths (:func:`path_lengths`).
+    """
+    legs = [path_lengths(q1, elements)]
+    for x in s2:
+        for a in q1:
+            legs.append(path_lengths(x[None], elements, tx_anchor=a))
+            legs.append(path_lengths(x[None], elements, rx_anchor=a))
+    # fmcw_model's exp(+j 2 pi (f_n tau - S tau^2 / 2)) with f_n = f_first + S n / fs, evaluated as
+    # z0 * dz^n by a running product over the samples: one complex multiply per sample instead of one complex
+    # exp (10x faster; the product of W unit phasors drifts by ~W x 1e-16, test_hydra checks it against fmcw_model)
+    tau = np.concatenate(legs, 0) / C
+    z0 = np.exp(2j * np.pi * (chirp.first_freq_hz * tau - chirp.slope_hz_per_s * tau**2 / 2))
+    dz = np.exp(2j * np.pi * chirp.slope_hz_per_s * tau / chirp.sample_rate_hz)
+    steps = np.empty((*tau.shape, chirp.n_sample), complex)
+    steps[..., 0] = z0
+    steps[..., 1:] = dz[..., None]
+    return np.cumprod(steps, axis=-1)
+
+
+def known_paths_model(y: np.ndarray, weights: np.ndarray, basis: np.ndarray, taps: np.ndarray) -> np.ndarray:
+    """The least-squares fit of ``y`` (R, W) by the known paths of ``basis`` (K, T, R, W), beam ``weights``.
+
+    Each path k gives the windowed IF vectors ``taps_n sum_t w_t model_n(L[k, t, r])`` (SPEC section 1,
+    the TX weights of section 1); their complex amplitudes are the least-squares solution over every
+    (rx, sample), and the return value is the fitted data ``sum_k alpha_k m_k`` (R, W).
+    """
+    m = np.tensordot(np.asarray(weights, complex), basis, axes=([0], [1])) * taps  # (K, R, W)
+    a = m.reshape(len(m), -1)
+    # the normal equations (K x K, K <= |S1| (1 + 2 |S2|)) instead of an SVD of the (R W x K) matrix: 10x faster;
+    # lstsq on the small system still handles paths that coincide (rank deficiency)
+    alpha = np.linalg.lstsq(a.conj() @ a.T, a.conj() @ np.asarray(y).reshape(-1), rcond=1e-10)[0]
+    return (alpha @ a).reshape(np.shape(y))
+
+
 def _stage_triple(ym, beams, elements, grid, params, s1, s2):
     xy = grid.xy()
     cols = np.ones(len(grid.azimuth_deg), bool)
@@ -695,9 +781,22 @@ def _stage_triple(ym, beams, elements, grid, params, s1, s2):
             mag = triple_bounce(ym[b.config], b.weights, elements, b.chirp, xy[valid], np.array(pairs),
                                 method=params.method, upsample=params.upsample, average=True)
             power[valid] = mag**2
-        done.append((power, valid))
-    for (power, _), (tcr, d) in zip(done, _detect([(np.nan_to_num(p), v) for p, v in done], params, True, grid, cols)):
+        done.append((b, power, valid, pairs))
+    found = _detect([(np.nan_to_num(p), v) for _, p, v, _ in done], params, True, grid, cols)
+    basis: dict = {}  # per chirp: the known paths' per-element model, shared by the beams
+    q1 = None
+    for (b, power, _, pairs), (tcr, d) in zip(done, found):
         tcrs.append((tcr, power))
+        if params.triple_leakage_factor > 0 and d:
+            if q1 is None:
+                q1 = _refined_s1(ym, beams, elements, s1, params)
+            if b.chirp not in basis:
+                basis[b.chirp] = known_paths_basis(q1, np.array([x.xy for x in s2]).reshape(-1, 2), elements, b.chirp)
+            y_known = known_paths_model(ym[b.config], b.weights, basis[b.chirp],
+                                        window_taps(params.window, b.chirp.n_sample))
+            leak = triple_bounce(y_known, b.weights, elements, b.chirp, np.array([x.xy for x in d]), np.array(pairs),
+                                 method=params.method, upsample=params.upsample, average=True) ** 2
+            d = [x for x, lk in zip(d, leak) if x.power >= params.triple_leakage_factor * lk]
         dets += d
     return tcrs, dets
 

@@ -294,3 +294,38 @@ def test_double_bounce_excludes_the_other_s1_objects_echoes():
     assert band.sum() > 50 and np.isnan(power[True].values[band]).all()
     assert _err(out[True], "double-bounce", human) < 0.3 < _err(out[False], "double-bounce", human)
     assert not HydraParams().iso_delay_single_echoes  # off by default: mixed on the reproduction scenes
+
+
+def test_triple_leakage_filter_drops_what_the_known_paths_explain():
+    """Data with no triple-bounce path at all (Fig. 9's reflector and human, paths up to double bounce): every
+    triple-bounce detection is a false alarm, and the human's double-bounce paths are what light the triple map.
+    The filter (default on) drops those detections and leaves the double-bounce stage's human where it was."""
+    cell = make_cell([H1, H2], [-15.0], max_order=2, noise=1e-3)
+    off = hydra_localize(cell, HydraParams(triple_leakage_factor=0.0))
+    on = hydra_localize(cell, HydraParams())
+    assert len(_local(off, "triple-bounce")) >= 2
+    assert len(_local(on, "triple-bounce")) < len(_local(off, "triple-bounce"))
+    assert _err(on, "double-bounce", H2) == _err(off, "double-bounce", H2) < 0.3
+    np.testing.assert_array_equal(on.maps["tcr_triple_bounce"], off.maps["tcr_triple_bounce"])  # maps unchanged
+
+
+def test_known_paths_basis_is_the_spec_model_of_the_known_paths():
+    """The running-product evaluation equals SPEC section 1's model of the exact per-element path lengths, and
+    the least-squares fit reproduces data made of those paths."""
+    from radarflow.ops.hydra import known_paths_basis, known_paths_model
+    from radarflow.ops.multibounce import Chirp, Elements, path_lengths
+    from radarflow.schemas.conventions import fmcw_model
+
+    rng = np.random.default_rng(0)
+    el = Elements(rng.normal(0, 0.02, (12, 2)), rng.normal(0, 0.02, (16, 2)))
+    chirp = Chirp(77e9, 30e12, 10e6, 5e-6, 256)
+    q1, s2 = np.array([[2.0, 0.3], [3.0, -1.0]]), np.array([[1.0, 2.0]])
+    got = known_paths_basis(q1, s2, el, chirp)
+    lengths = np.concatenate([path_lengths(q1, el)] + [path_lengths(s2, el, **{k: a}) for a in q1
+                                                        for k in ("tx_anchor", "rx_anchor")])
+    want = fmcw_model(lengths, chirp.sample_times(), chirp.start_freq_hz, chirp.slope_hz_per_s)
+    assert got.shape == (6, 12, 16, 256)
+    np.testing.assert_allclose(got, want, atol=1e-10)
+    w, taps = np.exp(1j * rng.uniform(0, 6, 12)), np.hanning(256)
+    y = np.einsum("t,ktrn->rn", w, want * np.array([1.0, 0.5j, 0.2, 0.1, -0.3, 0.05])[:, None, None, None]) * taps
+    np.testing.assert_allclose(known_paths_model(y, w, got, taps), y, atol=1e-9 * np.abs(y).max())
