@@ -249,4 +249,13 @@ def run_sweep(spec_path: str | Path, store_url: str, *, scheduler: str | None = 
         return f(str(Path(spec_path).resolve()), store_url, resume, progress)
     finally:
         if cluster is not None:
-            cluster.close()
+            # the flow has returned and every result is written; a worker still winding down (its Prefect or
+            # numba threads) past the nanny's 4 s is killed, and that is harmless, so its WARNING is not
+            # shown to the user (errors still are)
+            nanny = logging.getLogger("distributed.nanny")
+            level = nanny.level
+            nanny.setLevel(logging.ERROR)
+            try:
+                cluster.close()
+            finally:
+                nanny.setLevel(level)

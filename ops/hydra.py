@@ -113,13 +113,14 @@ Interpretations and additions, written down (the figures quoted were measured be
   (:func:`known_paths_basis`, :func:`known_paths_model`), the fitted data are
   imaged with eq. 10 at the beam's triple-bounce detections, and a detection
   below ``triple_leakage_factor`` times that predicted power is dropped.  The
-  maps are unchanged.  Measured 2026-12-21 (seventh session, harness on the
-  ``reproduce hydra`` scenes): Fig. 12, seeds 0-1, triple-bounce precision
+  maps are unchanged.  Measured 2026-12-21 (seventh session, ``reproduce
+  hydra``; setup 3 with the harness): Fig. 12, seeds 0-1, triple-bounce precision
   0.13 -> 0.23 (setup 3: 0.27 / 0.21 -> 0.47 / 0.39), the triple-bounce
-  median 0.65 -> 0.68 m (one staircase target, 0.47 -> 0.76 m: a detection
+  median 0.65 -> 0.68 m (one staircase target, 0.47 -> 1.06 m: a detection
   0.47 m from the human, not within 0.3 m, had been such a leakage cell);
-  held-out open rooms (96 targets) triple-bounce precision 0.19 -> 0.27 with
-  every error unchanged; Figs. 9, 11 and 17 errors unchanged.  Modelling
+  held-out open rooms (96 targets) triple-bounce precision 0.21 -> 0.30 with
+  every error unchanged; Figs. 9 and 11 unchanged; Fig. 17 unchanged
+  but for 1 reflector, all orders, 0.20 -> 0.19 m.  Modelling
   the S1 echoes alone (without the S2 double-bounce paths) changed nothing,
   so the leakage is the double-bounce paths'.
 * Receive-sidelobe suppression (double bounce): the map resolves angle with
