@@ -641,8 +641,8 @@ def refine_peak(y: np.ndarray, weights: np.ndarray, elements: Elements, chirp: C
     also carries the TX pattern's gain towards ``q``, which pulls its peak off a point by a few tenths of a
     degree).  ``norm="centre"`` takes ``||m_q||`` from the TX array factor at the band centre,
     ``|sum_t w_t exp(+j 2 pi |t - q| / lambda_c)|`` (every receive element and sample has the same
-    magnitude up to the band's spread of frequencies), 50x cheaper than the exact norm over the model
-    vectors.
+    magnitude up to the band's spread of frequencies): T complex exponentials per point instead of the
+    T x R x W of the exact norm over the model vectors.
 
     ``levels`` rounds of an ``n x n`` polar search around the current best, each spanning one grid cell
     (``range_step_m`` x ``azimuth_step_deg``) of the previous round's spacing.
@@ -731,7 +731,8 @@ def known_paths_basis(q1: np.ndarray, s2: np.ndarray, elements: Elements, chirp:
             legs.append(path_lengths(x[None], elements, rx_anchor=a))
     # fmcw_model's exp(+j 2 pi (f_n tau - S tau^2 / 2)) with f_n = f_first + S n / fs, evaluated as
     # z0 * dz^n by a running product over the samples: one complex multiply per sample instead of one complex
-    # exp (10x faster; the product of W unit phasors drifts by ~W x 1e-16, test_hydra checks it against fmcw_model)
+    # exp (3x faster on the Fig. 17 sweep; the product of W unit phasors drifts by ~W x 1e-16, and test_hydra
+    # checks it against fmcw_model)
     tau = np.concatenate(legs, 0) / C
     z0 = np.exp(2j * np.pi * (chirp.first_freq_hz * tau - chirp.slope_hz_per_s * tau**2 / 2))
     dz = np.exp(2j * np.pi * chirp.slope_hz_per_s * tau / chirp.sample_rate_hz)
@@ -750,8 +751,8 @@ def known_paths_model(y: np.ndarray, weights: np.ndarray, basis: np.ndarray, tap
     """
     m = np.tensordot(np.asarray(weights, complex), basis, axes=([0], [1])) * taps  # (K, R, W)
     a = m.reshape(len(m), -1)
-    # the normal equations (K x K, K <= |S1| (1 + 2 |S2|)) instead of an SVD of the (R W x K) matrix: 10x faster;
-    # lstsq on the small system still handles paths that coincide (rank deficiency)
+    # the normal equations (K x K, K <= |S1| (1 + 2 |S2|)) instead of an SVD of the (R W x K) matrix, which took
+    # most of the filter's time; lstsq on the small system still handles paths that coincide (rank deficiency)
     alpha = np.linalg.lstsq(a.conj() @ a.T, a.conj() @ np.asarray(y).reshape(-1), rcond=1e-10)[0]
     return (alpha @ a).reshape(np.shape(y))
 
