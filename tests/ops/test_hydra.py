@@ -232,6 +232,9 @@ def test_refine_peak_and_echo_model_of_a_point():
     start = polar(2.52, 3.0)  # the grid cell a detection would report
     q = refine_peak(y[b.config], b.weights, el, b.chirp, start, 0.06, 1.0)
     assert np.hypot(*(q - target)) < 0.01 < np.hypot(*(start - target))
+    # the band-centre norm the triple-bounce leakage filter uses lands on the point as well
+    q_centre = refine_peak(y[b.config], b.weights, el, b.chirp, start, 0.06, 1.0, norm="centre")
+    assert np.hypot(*(q_centre - target)) < 0.01
     alpha, y_model = s1_echo_model(y[b.config], b.weights, el, b.chirp, q[None], window_taps(p.window, b.chirp.n_sample))
     got = single_bounce(y_model, b.weights, el, b.chirp, q[None], method="exact")
     want = single_bounce(y[b.config], b.weights, el, b.chirp, q[None], method="exact")
