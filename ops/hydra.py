@@ -86,21 +86,29 @@ Interpretations and additions, written down (the figures quoted were measured be
   lost (0.20 -> 0.70 m: its path is 0.33 m from a band, and the excluded
   cells leave the CFAR training, so a leakage cell next to the band wins).
   Mixed, so it is an option, not the default.
-* Modelled single-bounce leakage (double bounce, ``leakage_factor``, off by
-  default): a strong object in S1 also lights the double-bounce map next to
-  itself, outside the iso-delay band above (its Hann range sidelobes times
-  the receive pattern; a lone metal trashcan gave detections about 0.4 m from
-  it, at +-9 deg, in nearly every trial of Fig. 12 setup 3).  With ``leakage_factor > 0`` each S1 object
-  is refined off the grid (:func:`refine_peak`), its echo is fitted as a point
-  (:func:`s1_echo_model`) and imaged with eq. 9 at the beam's detections; a
-  detection below ``leakage_factor`` times that predicted power is dropped.
-  Measured on the full Fig. 12 reproduction with ``leakage_factor = 2``:
-  double-bounce precision 0.22 -> 0.30 (setup 3: 46 of its 53 false double-bounce
-  detections gone, all 20 true ones kept), double-bounce median unchanged,
-  but the triple-bounce median 1.01 -> 1.13 m, because the removed
-  detections had served as receive anchors of stage 3 whose circles passed
-  near the human by chance.  Left off so the headline figures stay those of
-  the paper's pipeline; ``--param leakage_factor=2`` turns it on.
+* Modelled single-bounce leakage (double bounce, ``leakage_factor``, default
+  2, i.e. +3 dB of margin; ``0`` switches it off): a strong object in S1 also
+  lights the double-bounce map next to itself, outside the iso-delay band
+  above (its Hann range sidelobes times the receive pattern; a lone metal
+  trashcan gave detections about 0.4 m from it, at +-9 deg, in nearly every
+  trial of Fig. 12 setup 3).  The S1 objects' echoes (refined off the grid,
+  :func:`refine_peak`, shared with the triple-bounce test below) are fitted to
+  each beam's data by least squares (:func:`known_paths_basis` without S2
+  paths, :func:`known_paths_model`) and imaged with eq. 9 at the beam's
+  detections; a detection below ``leakage_factor`` times that predicted power
+  is leakage.  By default (``leakage_drops="report"``, since 2026-12-21,
+  eighth session) it is only left out of the reported detections: S2, the
+  anchor set of stage 3, stays the paper's, because dropping those detections
+  from S2 as well (``leakage_drops="anchors"``, the earlier behaviour of
+  ``leakage_factor > 0``) moved the triple bounce (harness, Fig. 12 setups
+  1-3 and Figs. 9 / 11, seeds 0-1, 95 targets: triple median 0.63 -> 0.69 m,
+  p90 1.99 -> 2.63 m; the removed detections had been stage-3 anchors whose
+  circles passed near a human).  Measured with ``"report"`` on the same 95
+  targets: double-bounce precision 0.25 -> 0.33, every median and the
+  triple-bounce figures unchanged (the double-bounce p90 3.47 -> 3.72 m: a
+  leakage detection had been some targets' nearest one); held-out open rooms
+  (48 targets, seed 0) double-bounce precision 0.32 -> 0.35, triple 0.31 ->
+  0.31, errors unchanged; Fig. 17 medians unchanged.  The maps do not change.
 * Known-path leakage (triple bounce, ``triple_leakage_factor``, default 2, i.e.
   +3 dB of margin, chosen before measuring; ``0`` switches it off): the
   triple-bounce map resolves only path length, so the double-bounce paths
@@ -202,6 +210,7 @@ Interpretations and additions, written down (the figures quoted were measured be
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Literal
@@ -264,8 +273,13 @@ class HydraParams(pydantic.BaseModel, extra="forbid"):
                              "power (default) or TCR; the cap keeps the strongest by the same key")
     rx_sidelobe_factor: float = pydantic.Field(2.0, ge=0)
     leakage_factor: float = pydantic.Field(
-        0.0, ge=0, description="double bounce: drop a detection whose power is below this factor x the power that "
-                               "the S1 objects' own single-bounce echoes, modelled, give at that cell; 0: off")
+        2.0, ge=0, description="double bounce: a detection whose power is below this factor x the power that the "
+                               "S1 objects' own single-bounce echoes, fitted and modelled, give at that cell is "
+                               "leakage (see leakage_drops); 0: off")
+    leakage_drops: Literal["report", "anchors"] = pydantic.Field(
+        "report", description="double bounce: a leakage detection is left out of the reported detections only and "
+                              "stays in S2, stage 3's anchor set, as the paper's pipeline has it (report), or is "
+                              "dropped from S2 as well (anchors)")
     triple_leakage_factor: float = pydantic.Field(
         2.0, ge=0, description="triple bounce: drop a detection whose power is below this factor x the power that "
                                "the known paths (S1 echoes, S2 double-bounce paths), fitted and modelled, give at "
@@ -301,6 +315,7 @@ class _Det:
     azimuth_deg: float
     range_m: float
     power: float = 0.0
+    reported: bool = True  # False: a double-bounce detection the known-path test explains (leakage_drops)
 
 
 @dataclass
@@ -583,10 +598,11 @@ def _stage_single(ys, beams, elements, grid, cols, params):
     return tcrs, dets
 
 
-def _stage_double(ym, beams, elements, grid, cols, params, s1):
+def _stage_double(ym, beams, elements, grid, cols, params, s1, q1):
     xy = grid.xy()[:, cols]
     az = grid.azimuth_deg[cols]
     tcrs, dets, done = [], [], []
+    basis: dict = {}  # per chirp: the S1 echoes' per-element model (leakage test), shared by the beams
     far = _far_from(xy, [a.xy for a in s1], params.exclusion_radius_m)  # the same for every beam
     iso: dict[tuple, np.ndarray] = {}
     legs: dict = {}  # |a| + |a - x| per anchor, shared by the passband masks of the beams
@@ -622,7 +638,9 @@ def _stage_double(ym, beams, elements, grid, cols, params, s1):
         if params.rx_sidelobe_factor > 0:
             d = _rx_sidelobe_filter(d, elements.rx_pos, b.wavelength_m, params.rx_sidelobe_factor)
         if params.leakage_factor > 0 and d:
-            d = _leakage_filter(d, ym[b.config], b, elements, s1, anchors, params)
+            if b.chirp not in basis:
+                basis[b.chirp] = known_paths_basis(q1(), np.empty((0, 2)), elements, b.chirp)
+            d = _leakage_test(d, ym[b.config], b, elements, anchors, basis[b.chirp], params)
         dets += d
     return tcrs, dets
 
@@ -665,44 +683,28 @@ def refine_peak(y: np.ndarray, weights: np.ndarray, elements: Elements, chirp: C
     return np.array([best[0] * np.cos(best[1]), best[0] * np.sin(best[1])])
 
 
-def s1_echo_model(y: np.ndarray, weights: np.ndarray, elements: Elements, chirp: Chirp, points: np.ndarray,
-                  taps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The single-bounce echoes of point objects at ``points`` (Q, 2) that best explain ``y`` (R, W).
+def _leakage_test(dets: list[_Det], y: np.ndarray, beam: _Beam, elements: Elements, anchors: list[_Det],
+                  basis: np.ndarray, params: HydraParams) -> list[_Det]:
+    """Mark or drop the double-bounce detections that the S1 objects' own single-bounce echoes explain.
 
-    Returns ``(alpha, y_model)``: the complex amplitudes that make the eq. 4
-    matched filter of the modelled data ``y_model = taps_n sum_q alpha_q m_q``
-    equal the one of ``y`` at every point (``sigma = G alpha``, ``G_jq =
-    (1/W) sum_rn taps_n m_q conj(m_j)``, least squares), and that model.
+    The S1 echoes (``basis``: :func:`known_paths_basis` of the refined S1 points, no S2 paths) are fitted
+    to the beam's data by least squares (:func:`known_paths_model`) and the fit is imaged with eq. 9,
+    averaged over the beam's anchors, at the detections.  A detection whose power is below
+    ``leakage_factor`` x that predicted power is a range/receive sidelobe of a known object, not a
+    double-bounce path: ``leakage_drops="report"`` keeps it (``reported=False``, it stays in S2),
+    ``"anchors"`` drops it.
     """
-    m = _single_models(points, weights, elements, chirp)
-    sig = single_bounce(y, weights, elements, chirp, points, method="exact")
-    gram = np.einsum("qrn,jrn->jq", m * taps, m.conj()) / chirp.n_sample
-    alpha = np.linalg.lstsq(gram, sig, rcond=None)[0]
-    return alpha, np.einsum("q,qrn->rn", alpha, m) * taps
-
-
-def _leakage_filter(dets: list[_Det], y: np.ndarray, beam: _Beam, elements: Elements, s1: list[_Det],
-                    anchors: list[_Det], params: HydraParams) -> list[_Det]:
-    """Drop double-bounce detections that the S1 objects' own single-bounce echoes explain.
-
-    The S1 objects are modelled as points at their detected positions: their
-    complex amplitudes are the least-squares fit of the single-bounce matched
-    filter outputs at those points (eq. 4, exact twin) to the modelled echoes,
-    ``sigma = G alpha`` with the Gram matrix ``G`` of the model vectors; the
-    modelled data ``sum_q alpha_q m_q`` is then imaged with the same
-    double-bounce estimator (eq. 9, averaged over the beam's anchors) at the
-    detections.  A detection whose power is below ``leakage_factor`` times
-    that predicted leakage is a range/receive sidelobe of a known object, not
-    a double-bounce path.
-    """
-    taps = window_taps(params.window, beam.chirp.n_sample)
-    q = np.array([refine_peak(y, beam.weights, elements, beam.chirp, a.xy, params.range_step_m,
-                              params.azimuth_step_deg) for a in s1])
-    _, y_model = s1_echo_model(y, beam.weights, elements, beam.chirp, q, taps)
-    xy = np.array([d.xy for d in dets])
-    leak = double_bounce(y_model, beam.weights, elements, beam.chirp, xy, np.array([a.xy for a in anchors]),
-                         method="exact", average=True) ** 2
-    return [d for d, lk in zip(dets, leak) if d.power >= params.leakage_factor * lk]
+    y_known = known_paths_model(y, beam.weights, basis, window_taps(params.window, beam.chirp.n_sample))
+    # the exact twin at these few points: the fast kernel's per-call set-up (range profiles of every anchor)
+    # cost more than the direct sums here
+    leak = double_bounce(y_known, beam.weights, elements, beam.chirp, np.array([d.xy for d in dets]),
+                         np.array([a.xy for a in anchors]), method="exact", average=True) ** 2
+    ok = [d.power >= params.leakage_factor * lk for d, lk in zip(dets, leak)]
+    if params.leakage_drops == "anchors":
+        return [d for d, k in zip(dets, ok) if k]
+    for d, k in zip(dets, ok):
+        d.reported = bool(k)
+    return dets
 
 
 def _refined_s1(ym, beams: list[_Beam], elements: Elements, s1: list[_Det], params: HydraParams) -> np.ndarray:
@@ -730,16 +732,26 @@ def known_paths_basis(q1: np.ndarray, s2: np.ndarray, elements: Elements, chirp:
             legs.append(path_lengths(x[None], elements, tx_anchor=a))
             legs.append(path_lengths(x[None], elements, rx_anchor=a))
     # fmcw_model's exp(+j 2 pi (f_n tau - S tau^2 / 2)) with f_n = f_first + S n / fs, evaluated as
-    # z0 * dz^n by a running product over the samples: one complex multiply per sample instead of one complex
-    # exp (3x faster on the Fig. 17 sweep; the product of W unit phasors drifts by ~W x 1e-16, and test_hydra
-    # checks it against fmcw_model)
+    # z0 * dz^n by running products instead of one complex exp per sample (3x faster on the Fig. 17 sweep),
+    # in two levels, n = B a + b: dz^b (b < B) and z0 dz^(B a) are short running products, and their outer
+    # product is one complex multiply per sample (one running product over all W samples, a sequential cumprod,
+    # took 75 ms for the two bases of the 13-beam benchmark flow, against 8-10 ms, profiled).  The products of
+    # <= 2 sqrt(W) unit phasors drift by ~1e-15; test_hydra checks the basis against fmcw_model.
     tau = np.concatenate(legs, 0) / C
+    n = chirp.n_sample
+    blk = max(1, math.isqrt(n))
+    n_blk = -(-n // blk)
     z0 = np.exp(2j * np.pi * (chirp.first_freq_hz * tau - chirp.slope_hz_per_s * tau**2 / 2))
     dz = np.exp(2j * np.pi * chirp.slope_hz_per_s * tau / chirp.sample_rate_hz)
-    steps = np.empty((*tau.shape, chirp.n_sample), complex)
-    steps[..., 0] = z0
-    steps[..., 1:] = dz[..., None]
-    return np.cumprod(steps, axis=-1)
+    low = np.empty((*tau.shape, blk), complex)
+    low[..., 0] = 1.0
+    low[..., 1:] = dz[..., None]
+    low = np.cumprod(low, axis=-1)  # dz^b
+    high = np.empty((*tau.shape, n_blk), complex)
+    high[..., 0] = z0
+    high[..., 1:] = (low[..., -1] * dz)[..., None]  # dz^B
+    high = np.cumprod(high, axis=-1)  # z0 dz^(B a)
+    return np.ascontiguousarray((high[..., :, None] * low[..., None, :]).reshape(*tau.shape, n_blk * blk)[..., :n])
 
 
 def known_paths_model(y: np.ndarray, weights: np.ndarray, basis: np.ndarray, taps: np.ndarray) -> np.ndarray:
@@ -749,15 +761,19 @@ def known_paths_model(y: np.ndarray, weights: np.ndarray, basis: np.ndarray, tap
     the TX weights of section 1); their complex amplitudes are the least-squares solution over every
     (rx, sample), and the return value is the fitted data ``sum_k alpha_k m_k`` (R, W).
     """
-    m = np.tensordot(np.asarray(weights, complex), basis, axes=([0], [1])) * taps  # (K, R, W)
-    a = m.reshape(len(m), -1)
+    k, t, r, w = basis.shape
+    # the (K, R W, T) view of the contiguous basis times the weights: one strided matrix-vector product per path
+    # (tensordot over axis 1 first copied the whole basis to move that axis; a (T) @ (K, T, R W) broadcast
+    # took 8.1 ms against this 4.3 ms for K = 78, T = 12, R W = 4096)
+    a = basis.reshape(k, t, r * w).transpose(0, 2, 1) @ np.asarray(weights, complex)
+    a = (a.reshape(k, r, w) * taps).reshape(k, r * w)
     # the normal equations (K x K, K <= |S1| (1 + 2 |S2|)) instead of an SVD of the (R W x K) matrix, which took
     # most of the filter's time; lstsq on the small system still handles paths that coincide (rank deficiency)
     alpha = np.linalg.lstsq(a.conj() @ a.T, a.conj() @ np.asarray(y).reshape(-1), rcond=1e-10)[0]
     return (alpha @ a).reshape(np.shape(y))
 
 
-def _stage_triple(ym, beams, elements, grid, params, s1, s2):
+def _stage_triple(ym, beams, elements, grid, params, s1, s2, q1):
     xy = grid.xy()
     cols = np.ones(len(grid.azimuth_deg), bool)
     rx_side = s2 + s1 if params.triple_rx_anchors == "s1+s2" else s2
@@ -786,14 +802,12 @@ def _stage_triple(ym, beams, elements, grid, params, s1, s2):
         done.append((b, power, valid, pairs))
     found = _detect([(np.nan_to_num(p), v) for _, p, v, _ in done], params, True, grid, cols)
     basis: dict = {}  # per chirp: the known paths' per-element model, shared by the beams
-    q1 = None
     for (b, power, _, pairs), (tcr, d) in zip(done, found):
         tcrs.append((tcr, power))
         if params.triple_leakage_factor > 0 and d:
-            if q1 is None:
-                q1 = _refined_s1(ym, beams, elements, s1, params)
             if b.chirp not in basis:
-                basis[b.chirp] = known_paths_basis(q1, np.array([x.xy for x in s2]).reshape(-1, 2), elements, b.chirp)
+                basis[b.chirp] = known_paths_basis(q1(), np.array([x.xy for x in s2]).reshape(-1, 2), elements,
+                                                   b.chirp)
             y_known = known_paths_model(ym[b.config], b.weights, basis[b.chirp],
                                         window_taps(params.window, b.chirp.n_sample))
             leak = triple_bounce(y_known, b.weights, elements, b.chirp, np.array([x.xy for x in d]), np.array(pairs),
@@ -873,12 +887,14 @@ def hydra_localize(cell: xr.Dataset, params: HydraParams, *, background: xr.Data
     maps = {"single-bounce": _combine(tcr1, shape, fov_cols)}
     s2: list[_Det] = []
     s3: list[_Det] = []
+    # S1 refined off the grid, computed on first use and shared by the two stages' leakage tests
+    q1 = functools.cache(lambda: _refined_s1(ym, beams, elements, s1, params))
     if params.max_order >= 2 and s1:
-        tcr2, d2 = _stage_double(ym, beams, elements, grid, fov_cols, params, s1)
+        tcr2, d2 = _stage_double(ym, beams, elements, grid, fov_cols, params, s1, q1)
         s2 = _merge(d2, params.merge_radius_m, params.cap)
         maps["double-bounce"] = _combine(tcr2, shape, fov_cols)
     if params.max_order >= 3 and s1 and (s2 or params.triple_rx_anchors == "s1+s2"):
-        tcr3, d3 = _stage_triple(ym, beams, elements, grid, params, s1, s2)
+        tcr3, d3 = _stage_triple(ym, beams, elements, grid, params, s1, s2, q1)
         s3 = _merge(d3, params.merge_radius_m, params.cap)
         maps["triple-bounce"] = _combine(tcr3, shape, np.ones(shape[1], bool))
     for name in list(VARIANTS)[: params.max_order]:
@@ -894,11 +910,12 @@ def hydra_localize(cell: xr.Dataset, params: HydraParams, *, background: xr.Data
         return Detection(variant, float(g[0]), float(g[1]), float(d.tcr), unit, order)
 
     dets = [to_det(d, "single-bounce", 1) for d in s1]
-    dets += [to_det(d, "double-bounce", 2) for d in s2]
+    dets += [to_det(d, "double-bounce", 2) for d in s2 if d.reported]
     dets += [to_det(d, "triple-bounce", 3) for d in s3]
     dets += [to_det(d, BASELINE, 1) for d in baseline]
     ds = _maps_dataset(maps, grid, unit, pose_xy, yaw, params)
     extra = {"local": {"S1": [d.xy.tolist() for d in s1], "S2": [d.xy.tolist() for d in s2],
+                       "S2_reported": [d.xy.tolist() for d in s2 if d.reported],
                        "S3": [d.xy.tolist() for d in s3]},
              "beams": [b.config for b in beams], "mainlobe_deg": [b.mainlobe_deg for b in beams]}
     return AlgorithmResult(dets, ds, extra)

@@ -207,19 +207,28 @@ def test_cells_whose_beat_aliases_are_not_evaluated():
 
 def test_leakage_filter_removes_a_lone_objects_own_echo():
     """A single point in the beam has no double-bounce path, yet its strong echo leaks into the double-bounce
-    map next to it (range and receive sidelobes); the modelled echo of S1 explains that leakage, and a real
-    double-bounce target (Fig. 9's H2) is kept."""
+    map next to it (range and receive sidelobes); the fitted echo of S1 explains that leakage, and a real
+    double-bounce target (Fig. 9's H2) is kept.  By default (leakage_drops="report") the leakage detection is
+    not reported but stays in S2, stage 3's anchors; "anchors" drops it from S2 as well."""
     lone = make_cell([C1], [0.0], noise=1e-3)
-    assert len(_local(hydra_localize(lone, HydraParams(max_order=2)), "double-bounce")) >= 1
-    assert _local(hydra_localize(lone, HydraParams(max_order=2, leakage_factor=2.0)), "double-bounce") == []
+    off = hydra_localize(lone, HydraParams(max_order=2, leakage_factor=0.0))
+    assert len(_local(off, "double-bounce")) >= 1
+    on = hydra_localize(lone, HydraParams(max_order=2))
+    assert _local(on, "double-bounce") == [] and on.extra["local"]["S2_reported"] == []
+    assert np.allclose(on.extra["local"]["S2"], off.extra["local"]["S2"])
+    dropped = hydra_localize(lone, HydraParams(max_order=2, leakage_drops="anchors"))
+    assert _local(dropped, "double-bounce") == [] and dropped.extra["local"]["S2"] == []
+    np.testing.assert_array_equal(on.maps["power_double_bounce"].values, off.maps["power_double_bounce"].values)
     cell = make_cell([H1, H2], [-15.0], noise=1e-3)
-    assert _err(hydra_localize(cell, HydraParams(max_order=2, leakage_factor=2.0)), "double-bounce", H2) < 0.3
+    for drops in ("report", "anchors"):
+        assert _err(hydra_localize(cell, HydraParams(max_order=2, leakage_drops=drops)), "double-bounce", H2) < 0.3
+    assert HydraParams().leakage_factor == 2.0 and HydraParams().leakage_drops == "report"
 
 
 def test_refine_peak_and_echo_model_of_a_point():
     """Off the 6 cm x 1 deg grid, the refined single-bounce peak lands on the simulated point, and the fitted
-    echo model reproduces its matched-filter output there."""
-    from radarflow.ops.hydra import HydraParams, _beams, refine_peak, s1_echo_model
+    echo model (the double-bounce leakage test's, S1 echoes only) reproduces its matched-filter output there."""
+    from radarflow.ops.hydra import HydraParams, _beams, known_paths_basis, known_paths_model, refine_peak
     from radarflow.ops.multibounce import Elements, single_bounce
     from radarflow.ops.range import cell_if_vectors, window_taps
 
@@ -235,10 +244,11 @@ def test_refine_peak_and_echo_model_of_a_point():
     # the band-centre norm the triple-bounce leakage filter uses lands on the point as well
     q_centre = refine_peak(y[b.config], b.weights, el, b.chirp, start, 0.06, 1.0, norm="centre")
     assert np.hypot(*(q_centre - target)) < 0.01
-    alpha, y_model = s1_echo_model(y[b.config], b.weights, el, b.chirp, q[None], window_taps(p.window, b.chirp.n_sample))
+    basis = known_paths_basis(q[None], np.empty((0, 2)), el, b.chirp)
+    y_model = known_paths_model(y[b.config], b.weights, basis, window_taps(p.window, b.chirp.n_sample))
     got = single_bounce(y_model, b.weights, el, b.chirp, q[None], method="exact")
     want = single_bounce(y[b.config], b.weights, el, b.chirp, q[None], method="exact")
-    np.testing.assert_allclose(got, want, rtol=1e-9)
+    np.testing.assert_allclose(got, want, rtol=1e-3)  # the fit is in the data domain: noise 1e-4 of the echo
 
 
 def test_double_bounce_excludes_the_swept_sector():
