@@ -342,3 +342,14 @@ def test_known_paths_basis_is_the_spec_model_of_the_known_paths():
     w, taps = np.exp(1j * rng.uniform(0, 6, 12)), np.hanning(256)
     y = np.einsum("t,ktrn->rn", w, want * np.array([1.0, 0.5j, 0.2, 0.1, -0.3, 0.05])[:, None, None, None]) * taps
     np.testing.assert_allclose(known_paths_model(y, w, got, taps), y, atol=1e-9 * np.abs(y).max())
+    # a path outside the basis (a point echo 4.3 m away) is mostly left out of the fit: an identity "fit" would
+    # give a misfit equal to it
+    extra = np.einsum("t,ktrn->rn", w, fmcw_model(path_lengths(np.array([[4.0, 1.5]]), el), chirp.sample_times(),
+                                                   chirp.start_freq_hz, chirp.slope_hz_per_s)) * taps
+    assert np.abs(known_paths_model(y + extra, w, got, taps) - y).max() < 0.1 * np.abs(extra).max()
+    # sample counts that are no perfect square take the two-level running product's remainder block
+    for n in (200, 17, 1):
+        short = Chirp(77e9, 30e12, 10e6, 5e-6, n)
+        np.testing.assert_allclose(known_paths_basis(q1, s2, el, short),
+                                   fmcw_model(lengths, short.sample_times(), short.start_freq_hz,
+                                              short.slope_hz_per_s), atol=1e-10)
