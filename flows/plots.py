@@ -15,6 +15,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
+from matplotlib import patheffects  # noqa: E402
 
 from radarflow.catalog import results as rs  # noqa: E402
 from radarflow.catalog.store import Store  # noqa: E402
@@ -118,19 +119,37 @@ def _products_for(store: Store, experiment: str, algorithm: str, trial: str | No
     return found
 
 
+# truth markers with a black edge, visible both on the maps' dark colours and on the light grey of the cells
+# a stage did not evaluate (NaN); a filled X in the field of view, a star beyond it
+_TRUTH_STYLE = {"target": "w", "reflector": "c", "clutter": "0.6"}
+_NOT_EVALUATED = "0.9"
+
+
 def _draw_truth_and_radars(ax, ds: xr.Dataset, trial: str | None) -> None:
     for t in json.loads(ds.attrs.get("truth", "[]")):
         if trial is not None and t["trial"] != trial:
             continue
         for o in t["objects"]:
             pts = outline_points(o)
-            style = {"target": "w", "reflector": "c", "clutter": "0.6"}[o.get("role", "target")]
+            role = o.get("role", "target")
+            colour = _TRUTH_STYLE[role]
             if len(pts) == 1:
-                ax.plot(*pts[0], marker="x" if not o.get("beyond_fov") else "*", color=style, ms=10, mew=2)
+                beyond = bool(o.get("beyond_fov"))
+                ax.plot(*pts[0], marker="*" if beyond else "X", mfc=colour, mec="k", mew=1.0, ms=13 if beyond else 11,
+                        ls="none", label=f"{role} (beyond FoV)" if beyond else role)
             else:
-                ax.plot(pts[:, 0], pts[:, 1], color=style, lw=2)
+                ax.plot(pts[:, 0], pts[:, 1], color=colour, lw=2, label=role,
+                        path_effects=[patheffects.withStroke(linewidth=3.5, foreground="k")])
     xy = ds.pose_xy.values.reshape(-1, 2)
-    ax.plot(xy[:, 0], xy[:, 1], "r^", ms=9, label="radar")
+    ax.plot(xy[:, 0], xy[:, 1], "r^", mec="k", ms=9, ls="none", label="radar")
+
+
+def _legend(ax) -> None:
+    """One entry per label (truth roles, radar, detections), in the order first drawn."""
+    handles, labels = ax.get_legend_handles_labels()
+    seen = dict(zip(labels, handles))
+    if seen:
+        ax.legend(list(seen.values()), list(seen), loc="best", fontsize=7, framealpha=0.85)
 
 
 def plot_product(store: Store, algorithm: str, experiment: str, out: Path, *, trial: str | None = None) -> list[Path]:
@@ -150,6 +169,8 @@ def plot_product(store: Store, algorithm: str, experiment: str, out: Path, *, tr
             _draw_truth_and_radars(ax, ds, unit.get("trial"))
             _draw_detections(ax, algorithm, name, dets)
             ax.set(title=name, xlabel="x (m)", ylabel="y (m)", aspect="equal")
+            ax.set_facecolor(_NOT_EVALUATED)
+        _legend(axes[0][0])
         fig.suptitle(f"{algorithm} {experiment} {unit.get('trial', '')} {unit.get('radar') or ''} run {key}")
         fig.tight_layout()
         path = out / f"{experiment}_{algorithm}_{unit.get('trial', key)}_{key}.png"
@@ -200,7 +221,8 @@ def _draw_detections(ax, algorithm: str, panel: str, dets: list[tuple]) -> None:
             return
     if pts:
         xy = np.asarray(pts)
-        ax.plot(xy[:, 0], xy[:, 1], "o", mfc="none", mec="lime", ms=11, mew=1.5, label="detections")
+        ax.plot(xy[:, 0], xy[:, 1], "o", mfc="none", mec="lime", ms=11, mew=1.5, ls="none", label="detections",
+                path_effects=[patheffects.withStroke(linewidth=3, foreground="k")])
 
 
 def _draw_map(ax, da: xr.DataArray, ds: xr.Dataset, unit: dict) -> None:
