@@ -266,11 +266,23 @@ def _norm(vals: np.ndarray):
     return PowerNorm(gamma=0.4, vmin=0.0, vmax=hi)
 
 
+CDF_ORDER = {
+    "hydra": ["baseline", "single-bounce", "double-bounce", "triple-bounce"],
+    "muldar": ["mono", "multi", "muldar"],
+}
+
+
+def _cdf_order(algorithm: str, variants: set[str]) -> list[str]:
+    """The papers' order of the variants (baseline first, then increasing order), any others after, sorted."""
+    pref = [v for v in CDF_ORDER.get(algorithm, []) if v in variants]
+    return pref + sorted(variants - set(pref))
+
+
 def plot_cdf(store: Store, algorithm: str, out: Path, *, metric: str | None = None, experiment: str | None = None,
              sweep_id: str | None = None) -> Path:
     """Empirical CDF of a metric per variant (Hydra Fig. 13d, TTW Fig. 3)."""
     metric = metric or {"hydra": "localization_error", "mpl": "chamfer", "muldar": "chamfer_sq"}[algorithm]
-    sql = "SELECT variant, value FROM metrics WHERE algorithm = ? AND metric = ? AND isfinite(value)"
+    sql = "SELECT variant, value, unit FROM metrics WHERE algorithm = ? AND metric = ? AND isfinite(value)"
     args = [algorithm, metric]
     if experiment:
         sql += " AND experiment = ?"
@@ -282,11 +294,17 @@ def plot_cdf(store: Store, algorithm: str, out: Path, *, metric: str | None = No
     rows = con.execute(sql, args).fetchall()
     if not rows:
         raise ValueError(f"no finite {metric!r} values for {algorithm}; run it first (radarflow run {algorithm} ...)")
+    units = sorted({r[2] for r in rows if r[2]})
+    unit = f" {units[0]}" if len(units) == 1 else ""
     fig, ax = plt.subplots(figsize=(6, 4.5))
-    for variant in sorted({r[0] for r in rows}):
+    for i, variant in enumerate(_cdf_order(algorithm, {r[0] for r in rows})):
         v = np.sort([r[1] for r in rows if r[0] == variant])
-        ax.step(v, np.arange(1, len(v) + 1) / len(v), where="post", label=f"{variant} (n={len(v)}, median {np.median(v):.3g})")
-    ax.set(xlabel=metric, ylabel="CDF", title=f"{algorithm}: {metric}")
+        # the empirical CDF from 0 at the smallest value; earlier curves drawn wider, so that a later one lying on
+        # top of an earlier (e.g. Hydra's baseline and single bounce without side-lobe detections) leaves it visible
+        ax.step(np.r_[v[0], v], np.r_[0.0, np.arange(1, len(v) + 1) / len(v)], where="post", lw=max(1.3, 3.4 - 0.7 * i),
+                label=f"{variant} (n={len(v)}, median {np.median(v):.2f}{unit})")
+    ax.set(xlabel=f"{metric} ({unit.strip()})" if unit else metric, ylabel="CDF", title=f"{algorithm}: {metric}",
+           ylim=(0, 1.02))
     ax.grid(alpha=0.3)
     ax.legend()
     out.mkdir(parents=True, exist_ok=True)

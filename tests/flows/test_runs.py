@@ -112,6 +112,17 @@ def test_scene_file_end_to_end_double_bounce_finds_the_human_outside_the_beam(tm
     assert r.exit_code == 0, r.output
     (png,) = [Path(p) for p in r.stdout.split()]
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    r = runner.invoke(app, ["plot", "cdf", "--algorithm", "hydra", "--store", store_root, "--out", str(tmp_path / "png")])
+    assert r.exit_code == 0, r.output
+    assert Path(r.stdout.strip()).name == "cdf_hydra_localization_error.png"
+
+
+def test_cdf_variants_in_the_papers_order():
+    from radarflow.flows.plots import _cdf_order
+
+    got = _cdf_order("hydra", {"triple-bounce", "single-bounce", "baseline", "double-bounce", "my-variant"})
+    assert got == ["baseline", "single-bounce", "double-bounce", "triple-bounce", "my-variant"]
+    assert _cdf_order("mpl", {"mpl", "sigma-superposition"}) == ["mpl", "sigma-superposition"]
 
 
 def test_hydra_picture_marks_the_truth_visibly_and_says_what_each_marker_is(tmp_path):
