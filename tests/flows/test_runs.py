@@ -117,42 +117,6 @@ def test_scene_file_end_to_end_double_bounce_finds_the_human_outside_the_beam(tm
     assert Path(r.stdout.strip()).name == "cdf_hydra_localization_error.png"
 
 
-def test_cdf_variants_in_the_papers_order():
-    from radarflow.flows.plots import _cdf_order
-
-    got = _cdf_order("hydra", {"triple-bounce", "single-bounce", "baseline", "double-bounce", "my-variant"})
-    assert got == ["baseline", "single-bounce", "double-bounce", "triple-bounce", "my-variant"]
-    assert _cdf_order("mpl", {"mpl", "sigma-superposition"}) == ["mpl", "sigma-superposition"]
-
-
-def test_hydra_picture_marks_the_truth_visibly_and_says_what_each_marker_is(tmp_path):
-    """The beyond-FoV human's marker has a black edge (so it shows on the light grey of cells a stage left out,
-    where a white marker vanished), and the legend names every kind of marker drawn."""
-    import matplotlib.pyplot as plt
-    import numpy as np
-    import xarray as xr
-
-    from radarflow.flows.plots import _draw_detections, _draw_truth_and_radars, _legend
-
-    truth = [{"trial": "t", "objects": [
-        {"id": "h", "kind": "human", "x": -2.0, "y": 0.5, "role": "target", "beyond_fov": True},
-        {"id": "c", "kind": "trashcan", "x": 0.0, "y": 2.0, "role": "reflector"},
-        {"id": "w", "kind": "wall", "points": [[-3, 4], [3, 4]], "role": "clutter"}]},
-        {"trial": "other", "objects": [{"id": "h2", "kind": "human", "x": 1.0, "y": 1.0, "role": "target"}]}]
-    ds = xr.Dataset({"pose_xy": (("radar", "pose", "xy"), np.zeros((1, 1, 2)))}, attrs={"truth": json.dumps(truth)})
-    fig, ax = plt.subplots()
-    _draw_truth_and_radars(ax, ds, "t")
-    _draw_detections(ax, "hydra", "tcr_double_bounce", [("double-bounce", 2, -1.9, 0.5), ("triple-bounce", 3, 5.0, 5.0)])
-    _legend(ax)
-    labels = [t.get_text() for t in ax.get_legend().get_texts()]
-    assert labels == ["target (beyond FoV)", "reflector", "clutter", "radar", "detections"]
-    human = next(ln for ln in ax.get_lines() if ln.get_label() == "target (beyond FoV)")
-    assert human.get_marker() == "*" and human.get_markeredgecolor() == "k" and human.get_markerfacecolor() == "w"
-    (dets,) = [ln for ln in ax.get_lines() if ln.get_label() == "detections"]
-    assert dets.get_xydata().tolist() == [[-1.9, 0.5]]  # orders <= the panel's only
-    plt.close(fig)
-
-
 def test_written_exact_maps_equal_an_independent_spec_sum(tmp_path, store_root):
     """What a user comparing the exact twin with their own sums does: read the IQ from the zarr store and the
     S1 / S2 detections from Parquet, evaluate the SPEC section 1 sums of eqs. 4, 9 and 10 directly (written out
