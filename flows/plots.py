@@ -104,7 +104,7 @@ def _uwb_quicklook(c: xr.Dataset, out: Path, stem: str) -> list[Path]:
 
 def _products_for(store: Store, experiment: str, algorithm: str, trial: str | None) -> list[tuple[str, xr.Dataset]]:
     base = ("experiments", experiment, "products", algorithm)
-    found = []
+    found, others = [], set()
     for key in store.loc.listdir(*base):
         try:
             p = store.open_product(experiment, algorithm, key)
@@ -113,6 +113,11 @@ def _products_for(store: Store, experiment: str, algorithm: str, trial: str | No
         unit = json.loads(p.attrs.get("unit", "{}"))
         if trial is None or unit.get("trial") == trial:
             found.append((key, p))
+        else:
+            others.add(str(unit.get("trial")))
+    if not found and others:
+        raise ValueError(f"no {algorithm} products for trial {trial!r} of experiment {experiment!r}; trials with "
+                         f"products: {', '.join(sorted(others))}")
     if not found:
         raise ValueError(f"no {algorithm} products for experiment {experiment!r}" + (f" trial {trial!r}" if trial else "")
                          + f"; run `radarflow run {algorithm} --experiment {experiment}` first")

@@ -142,7 +142,9 @@ def resolve_params(alg: str, params: dict[str, Any]):
         return cls(**params)
     except pydantic.ValidationError as e:
         first = e.errors()[0]
-        loc = ".".join(str(x) for x in first["loc"]) or "params"
+        if not first["loc"]:  # a check across parameters (the model's validator): its message names them
+            raise ValueError(f"--param: {first['msg'].removeprefix('Value error, ')}") from None
+        loc = ".".join(str(x) for x in first["loc"])
         valid = ", ".join(sorted(cls.model_fields))
         extra = f"; valid parameters: {valid}" if first["type"] == "extra_forbidden" else ""
         raise ValueError(f"--param {loc}: {first['msg']} (got {first.get('input')!r}){extra}") from None

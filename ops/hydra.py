@@ -301,7 +301,8 @@ class HydraParams(pydantic.BaseModel, extra="forbid"):
             raise ValueError(f"range_max_m={self.range_max_m!r} must exceed range_min_m={self.range_min_m!r}")
         if self.cfar_window % 2 != 1 or self.cfar_guard % 2 != 1 or not 1 <= self.cfar_guard < self.cfar_window:
             raise ValueError(
-                f"cfar_window={self.cfar_window!r}, cfar_guard={self.cfar_guard!r}: both odd, 1 <= guard < window"
+                f"cfar_window={self.cfar_window!r}, cfar_guard={self.cfar_guard!r}: both must be odd, with "
+                f"1 <= cfar_guard < cfar_window (the paper's 17 and 7)"
             )
         return self
 

@@ -26,6 +26,12 @@ def test_unknown_param_lists_valid():
         resolve_params("mpl", {"nope": 1})
 
 
+def test_a_check_across_parameters_reads_as_one_line_naming_them():
+    with pytest.raises(ValueError, match=r"^--param: cfar_window=4, cfar_guard=7: both must be odd, with "
+                                         r"1 <= cfar_guard < cfar_window \(the paper's 17 and 7\)$"):
+        resolve_params("hydra", {"cfar_window": 4})
+
+
 def test_run_unit_writes_spec_tables_and_is_idempotent(uwb_store):
     s = Store(uwb_store)
     units = plan_units(s, "mpl", "flow-uwb")
@@ -112,6 +118,8 @@ def test_scene_file_end_to_end_double_bounce_finds_the_human_outside_the_beam(tm
     assert r.exit_code == 0, r.output
     (png,) = [Path(p) for p in r.stdout.split()]
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    r = runner.invoke(app, ["plot", "hydra", "--experiment", "around-corner", "--trial", "corner", "--store", store_root])
+    assert r.exit_code == 2 and "trials with products: beside" in r.stderr
     r = runner.invoke(app, ["plot", "cdf", "--algorithm", "hydra", "--store", store_root, "--out", str(tmp_path / "png")])
     assert r.exit_code == 0, r.output
     assert Path(r.stdout.strip()).name == "cdf_hydra_localization_error.png"
