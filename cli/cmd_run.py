@@ -48,9 +48,9 @@ def register(app: typer.Typer) -> None:
         if not SWEEP_ID_RE.match(sweep_id):
             raise ValueError(f"--sweep-id {sweep_id!r} must match [a-z][a-z0-9_-]*")
         root = store_root(store)
-        info(f"running {algorithm.value} on {experiment} ...")
         out = run_algorithm(root, algorithm.value, experiment, parse_params(param or []), sweep_id=sweep_id,
-                            trials=trial or None, scheduler=scheduler)
+                            trials=trial or None, scheduler=scheduler,
+                            on_start=lambda n: info(f"running {algorithm.value} on {experiment}: {n} unit(s) ..."))
         n_det = sum(o.get("detections", 0) for o in out)
         human = f"{algorithm.value}: {len(out)} unit(s), {n_det} detection(s), results in {root}/results (sweep_id={sweep_id})"
         emit(out, json_out, human)

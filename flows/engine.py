@@ -8,6 +8,7 @@ when ``scheduler`` is given (``--scheduler ADDRESS``).  Sweeps
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import asdict
 
 from prefect import flow, task
@@ -46,10 +47,17 @@ def run_algorithm(
     trials: list[str] | None = None,
     scheduler: str | None = None,
     resume: bool = False,
+    on_start: Callable[[int], None] | None = None,
 ) -> list[dict]:
-    """Validate everything up front (bad input fails before Prefect starts), then run the flow."""
+    """Validate everything up front (bad input fails before Prefect starts), then run the flow.
+
+    ``on_start(n_units)`` is called after the validation, before the flow starts (the CLI's progress line,
+    so that a bad input prints its one error line only).
+    """
     resolve_params(alg, params)
     units = plan_units(Store(store_url), alg, experiment, trials)
+    if on_start is not None:
+        on_start(len(units))
     f = run_flow.with_options(task_runner=task_runner(scheduler), flow_run_name=f"{alg}-{experiment}")
     return f(store_url, alg, [asdict(u) for u in units], params, sweep_id, resume)
 

@@ -3,6 +3,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 from typer.testing import CliRunner
 
 from radarflow.cli.main import app
@@ -54,6 +55,15 @@ def test_bad_manifest_exit_2_one_line(tmp_path, store_root):
 def test_unknown_experiment_exit_2(store_root):
     r = runner.invoke(app, ["catalog", "show", "nope", "--store", store_root])
     assert r.exit_code == 2 and "no experiment 'nope'" in r.stderr
+
+
+@pytest.mark.parametrize("args", [["--experiment", "nope"], ["--experiment", "nope", "--param", "cfar_window=4"]])
+def test_run_with_bad_input_prints_its_one_error_line_only(store_root, args):
+    """The progress line comes after the validation, so a bad input leaves one line on stderr."""
+    r = runner.invoke(app, ["run", "hydra", *args, "--store", store_root])
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert r.exit_code == 2 and len(lines) == 1 and lines[0].startswith("radarflow: error: --param" if len(args) > 2
+                                                                         else "radarflow: error: no experiment 'nope'")
 
 
 def test_version_lists_dependencies():
