@@ -9,6 +9,7 @@ from typing import Annotated
 import typer
 
 from radarflow.cli.common import DebugOpt, JsonOpt, StoreOpt, emit, handle_errors, store_root
+from radarflow.flows import prefect_offline_defaults
 
 app = typer.Typer(
     name="radarflow",
@@ -43,22 +44,7 @@ def _root(
     ] = False,
 ) -> None:
     """radarflow: raw radar captures -> zarr store -> imaging ops -> Parquet metrics."""
-    _prefect_defaults()
-
-
-def _prefect_defaults() -> None:
-    """Offline Prefect defaults (the edge is the only place that reads/sets the environment).
-
-    Without ``PREFECT_API_URL`` flows use Prefect's ephemeral API server; on a loaded 2-core machine
-    its first start (SQLite migrations) can take longer than Prefect's 20 s default.
-    """
-    import os
-
-    os.environ.setdefault("PREFECT_SERVER_ANALYTICS_ENABLED", "false")
-    os.environ.setdefault("PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS", "120")
-    os.environ.setdefault("PREFECT_LOGGING_LEVEL", "WARNING")
-    if not os.environ.get("PREFECT_API_URL"):
-        os.environ.setdefault("PREFECT_SERVER_EPHEMERAL_ENABLED", "true")
+    prefect_offline_defaults()
 
 
 @app.command()

@@ -14,10 +14,11 @@ It also exports the Hydra experiment and re-imports it (``format: native``), the
 from __future__ import annotations
 
 import argparse
-import os
 from pathlib import Path
 
 import yaml
+
+from radarflow.flows import prefect_offline_defaults
 
 SCENES = [
     ("hydra", "hydra-fig9", {}),
@@ -34,8 +35,7 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default="demo-out", help="working folder (raw files, store, plots)")
     args = ap.parse_args(argv)
-    os.environ.setdefault("PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS", "120")
-    os.environ.setdefault("PREFECT_LOGGING_LEVEL", "WARNING")
+    prefect_offline_defaults()
 
     from radarflow.catalog import results as rs
     from radarflow.catalog.store import Store
