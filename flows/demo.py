@@ -39,6 +39,7 @@ def main(argv: list[str] | None = None) -> None:
 
     from radarflow.catalog import results as rs
     from radarflow.catalog.store import Store
+    from radarflow.catalog.version import code_version
     from radarflow.flows.engine import run_algorithm
     from radarflow.flows.plots import plot_product
     from radarflow.flows.simulate import simulate
@@ -75,12 +76,13 @@ def main(argv: list[str] | None = None) -> None:
         info = store.show(name)
         print(f"  {name:<34} {info['kind']:<5} {info['n_captured']}/{info['n_cells']} cells")
     con = rs.connect(store.loc)
-    print("\nresults (DuckDB over the Parquet tables, sweep_id=demo):")
+    print("\nresults (DuckDB over the Parquet tables, sweep_id=demo, this code version):")
+    # a rerun after a code change adds rows under new run keys (SPEC's run_key holds the code version)
     rows = con.execute(
         """SELECT experiment, trial, variant, metric, target_id, round(value, 4)
-           FROM metrics WHERE sweep_id = 'demo'
+           FROM metrics WHERE sweep_id = 'demo' AND code_version = ?
              AND metric IN ('localization_error', 'chamfer', 'chamfer_sq', 'detections', 'precision_0p3')
-           ORDER BY experiment, metric, trial, variant, target_id"""
+           ORDER BY experiment, metric, trial, variant, target_id""", [code_version()]
     ).fetchall()
     for r in rows:
         print("  " + "  ".join(f"{v!s:<{w}}" for v, w in zip(r, (24, 6, 20, 18, 6, 8))))
