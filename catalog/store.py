@@ -91,6 +91,7 @@ class IngestReport:
     written: list[str] = field(default_factory=list)
     skipped: list[str] = field(default_factory=list)
     data_version: str = ""
+    warnings: list[str] = field(default_factory=list)  # the readers' ``*_warning`` notes, once each
 
     @property
     def message(self) -> str:
@@ -286,7 +287,7 @@ class Store:
         base = (mpath if mpath.is_dir() else mpath.parent).resolve()
         plan = _plan(manifest, base, mpath)
         name = manifest.experiment
-        report = IngestReport(name)
+        report = IngestReport(name, warnings=plan.warnings())
         with self._lock(name):
             layout = plan.layout()
             if self.has(name):
@@ -619,6 +620,11 @@ class _Plan:
             attrs["rx_start_offsets_hz"] = json.dumps(np.asarray(offsets[0], float).tolist())
         ds = xr.Dataset(data_vars, coords=coords, attrs=attrs)
         return stamp_attrs(ds, schema)
+
+    def warnings(self) -> list[str]:
+        """Every reader note whose key ends in ``_warning`` (e.g. MulDar's frame count), in cell order, once each."""
+        notes = [v for c in self.cells for k, v in getattr(c.part, "extra_attrs", {}).items() if k.endswith("_warning")]
+        return list(dict.fromkeys(str(v) for v in notes))
 
     def capture_attrs(self) -> dict:
         """What the readers report beyond SPEC's variables (warnings, offsets, drop counts), per cell."""

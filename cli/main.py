@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from radarflow.cli.common import DebugOpt, JsonOpt, StoreOpt, emit, handle_errors, store_root
+from radarflow.cli.common import DebugOpt, JsonOpt, StoreOpt, emit, handle_errors, info, store_root
 from radarflow.flows import prefect_offline_defaults
 
 app = typer.Typer(
@@ -73,8 +73,11 @@ def ingest(
             bar.update(task, completed=done, total=total, description=key)
 
         report = s.ingest(manifest, overwrite=overwrite, progress=progress)
+    for note in report.warnings:
+        info(f"warning: {note}")
     emit(
-        {"experiment": report.experiment, "written": report.written, "skipped": report.skipped, "data_version": report.data_version},
+        {"experiment": report.experiment, "written": report.written, "skipped": report.skipped, "data_version": report.data_version,
+         "warnings": report.warnings},
         json_out,
         report.message,
     )

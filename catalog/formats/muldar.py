@@ -47,6 +47,11 @@ Interpretations (written down because the files do not say)
   boresight, reference point RX0, as SPEC's ``ti-awr2243boost`` table.
 * Slots whose transmitter ``idx`` is not an activated radar (radar 1 absent in
   the car scenes) get ``tx_config_radar = -1`` and zero weights everywhere.
+* ``num_trigger`` (frames per radar) is compared with the whole frames a
+  ``radar_<idx>.bin`` holds; a difference is a warning
+  (``extra_attrs["frame_count_warning"]``, printed by ``radarflow ingest``), not
+  an error: the public code uses every frame it finds, and recordings in its
+  dataset may be shorter than their ``num_trigger``.
 * A trailing partial frame (the recorder stopped mid-frame) is an error unless
   ``options.truncate: true``; then it is dropped, as ``readDCA1000Robust``
   does, and counted in ``stats["trailing_bytes"]``.
@@ -183,6 +188,8 @@ class MuldarConfig:
         self.period_s = (
             float(data["period_frame"]) * 1e-3 if isinstance(data.get("period_frame"), (int, float)) else None
         )
+        trig = data.get("num_trigger")
+        self.num_trigger = int(trig) if isinstance(trig, int) and not isinstance(trig, bool) and trig > 0 else None
         self.radars = [self._radar(i, r) for i, r in enumerate(act)]
         idxs = [r["idx"] for r in self.radars]
         if len(set(idxs)) != len(idxs):
@@ -295,6 +302,13 @@ class MuldarReader:
             weights[2 * entry["idx"], 0] = 1.0
             weights[2 * entry["idx"] + 1, 1] = 1.0
             extra = _extra_attrs(cfg, k, entry, source, warning, offsets, slot_radar)
+            if cfg.num_trigger is not None and n_frame != cfg.num_trigger:
+                extra["frame_count_warning"] = (
+                    f"{path.name} holds {n_frame} frames but configs.yml num_trigger is {cfg.num_trigger} ("
+                    + ("the recording stopped early" if n_frame < cfg.num_trigger
+                       else "more frames than triggered: check that configs.yml belongs to this recording")
+                    + "); every frame in the file is used, as the public code does"
+                )
             part = FmcwPart(
                 radar=radar.name,
                 n_frame=n_frame,

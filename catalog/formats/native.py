@@ -15,6 +15,7 @@ afresh from the manifest and ledger in any case).
 from __future__ import annotations
 
 import json
+import math
 import zipfile
 from pathlib import Path
 from typing import ClassVar
@@ -28,16 +29,44 @@ from radarflow.catalog.formats.base import FmcwPart, FormatError, UwbPart
 from radarflow.schemas.datasets import FMCW, UWB, SchemaError, validate
 from radarflow.schemas.manifest import Pose, Radar
 
+MAX_FRAMES = 10_000_000
+"""Frames (or slow-time samples) per cell a native file may claim: 163 h of XeThru X4 at 17 fps."""
+MAX_LOADED_VALUES = 2**27
+"""Elements of any variable but ``iq`` (those are read whole: coordinates, ``frame_valid``, ``frame_time_s``)."""
+
+
+def _check_claimed_shapes(group: zarr.Group, path: Path) -> None:
+    """Refuse metadata that claims more than radarflow would read, before anything is allocated.
+
+    xarray loads every dimension coordinate on open, and the reader loads the per-frame variables
+    whole; a corrupt ``zarr.json`` claiming 10**12 frames otherwise asks for terabytes.
+    """
+    for name, arr in group.arrays():
+        dims = list(getattr(arr.metadata, "dimension_names", None) or [])
+        for dim in ("frame", "slow_time"):
+            if dim in dims and arr.shape[dims.index(dim)] > MAX_FRAMES:
+                raise FormatError(
+                    f"native file {path.name!r}: {name!r} claims {arr.shape[dims.index(dim)]:,} {dim} entries, more "
+                    f"than the {MAX_FRAMES:,} per cell radarflow imports; the metadata is corrupt, or split the capture"
+                )
+        if name != "iq" and math.prod(arr.shape) > MAX_LOADED_VALUES:
+            raise FormatError(
+                f"native file {path.name!r}: {name!r} claims shape {tuple(arr.shape)} ({math.prod(arr.shape):,} values, "
+                f"more than the {MAX_LOADED_VALUES:,} radarflow reads whole); the metadata is corrupt, or split the "
+                f"experiment"
+            )
+
 
 def open_native(path: Path) -> xr.Dataset:
     """Open an exported experiment lazily; raise :class:`FormatError` naming the file."""
     if not path.exists():
         raise FormatError(f"native file {str(path)!r} does not exist; give the exported .zarr folder or .zip")
     try:
-        if path.suffix == ".zip":
-            store = zarr.storage.ZipStore(path, mode="r")
-            return xr.open_zarr(store, consolidated=False, chunks={}, zarr_format=3)
-        return xr.open_zarr(path, consolidated=False, chunks={}, zarr_format=3)
+        store = zarr.storage.ZipStore(path, mode="r") if path.suffix == ".zip" else path
+        _check_claimed_shapes(zarr.open_group(store, mode="r", zarr_format=3), path)
+        return xr.open_zarr(store, consolidated=False, chunks={}, zarr_format=3)
+    except FormatError:
+        raise
     except (OSError, ValueError, KeyError, zipfile.BadZipFile, zarr.errors.BaseZarrError) as e:
         msg = str(e).splitlines()[0] if str(e) else type(e).__name__
         raise FormatError(f"native file {path.name!r} is not a zarr v3 experiment ({msg}); export it with 'radarflow export'") from None

@@ -582,6 +582,18 @@ def native_nothing_captured(d):
     return native(d, ds)
 
 
+def native_absurd_frame_claim(d):
+    """Every slow_time-shaped array's zarr.json claims 10**12 entries (xarray would load the coordinate on open)."""
+    m = native(d)
+    for zj in (d / "data.zarr").rglob("zarr.json"):
+        meta = json.loads(zj.read_text())
+        dims = meta.get("dimension_names") or []
+        if meta.get("node_type") == "array" and "slow_time" in dims:
+            meta["shape"][dims.index("slow_time")] = 10**12
+            zj.write_text(json.dumps(meta))
+    return m
+
+
 def native_truth_not_json(d):
     ds = spec_uwb(experiment="bad-exp")
     ds.attrs["truth"] = "{not json"
@@ -909,6 +921,8 @@ CORPUS: list[Case] = [
     Case(native_empty_zip, ("native file 'data.zip' is not a zarr v3 experiment",)),
     Case(native_kind_mismatch, ("native file is a 'uwb' experiment but the manifest says kind 'fmcw'",)),
     Case(native_nothing_captured, ("'data.zarr' holds no captured cell",)),
+    Case(native_absurd_frame_claim, ("native file 'data.zarr'", "claims 1,000,000,000,000 slow_time entries",
+                                     "metadata is corrupt")),
     Case(native_truth_not_json, ("'data.zarr'", "attr 'truth' is not a JSON string")),
     Case(native_missing_variable, ("'data.zarr'", "frame_counter")),
     Case(native_plus_other_capture, ("a native capture must be the manifest's only capture",)),

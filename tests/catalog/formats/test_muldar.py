@@ -187,6 +187,45 @@ def test_partial_frame_is_one_line_error_or_truncated(recording):
     np.testing.assert_array_equal(reader.read(part, 0, 2), iq[2][:, :2].astype(np.complex64))
 
 
+def test_a_recording_shorter_than_num_trigger_warns_and_keeps_its_frames(recording):
+    """configs.yml says 3 frames (num_trigger); radar_1.bin stopped after 2: a warning naming both, every frame kept."""
+    base, rel, iq = recording
+    path = base / rel / "radar_1.bin"
+    path.write_bytes(path.read_bytes()[: 2 * 24_576])
+    reader = _reader(base, rel)
+    parts = reader.probe()
+    assert [p.n_frame for p in parts] == [3, 2, 3]
+    assert parts[1].extra_attrs["frame_count_warning"] == (
+        "radar_1.bin holds 2 frames but configs.yml num_trigger is 3 (the recording stopped early); every frame in "
+        "the file is used, as the public code does")
+    assert "frame_count_warning" not in parts[0].extra_attrs and "frame_count_warning" not in parts[2].extra_attrs
+    np.testing.assert_array_equal(reader.read(parts[1], 0, 2), iq[1][:, :2].astype(np.complex64))
+    cfg = yaml.safe_load((base / rel / "configs.yml").read_text())
+    cfg["num_trigger"] = 1
+    (base / rel / "configs.yml").write_text(yaml.safe_dump(cfg))
+    assert "more frames than triggered" in _reader(base, rel).probe()[0].extra_attrs["frame_count_warning"]
+
+
+def test_ingest_prints_the_readers_warnings(recording, tmp_path):
+    from typer.testing import CliRunner
+
+    from radarflow.cli.main import app
+
+    base, rel, _ = recording
+    path = base / rel / "radar_1.bin"
+    path.write_bytes(path.read_bytes()[: 2 * 24_576])
+    manifest = base / "experiment.yaml"
+    manifest.write_text(yaml.safe_dump({
+        "experiment": "short-rec", "kind": "fmcw",
+        "radars": [{"name": n, "model": "ti-awr2243boost", "poses": [{"x": 0.0, "y": 0.0, "yaw_deg": 90.0}]} for n in NAMES],
+        "captures": [{"pose": 0, "trial": "t000", "format": "muldar", "path": rel, "options": {"start_freq_hz": 76.01e9}}]}))
+    r = CliRunner().invoke(app, ["ingest", str(manifest), "--store", str(tmp_path / "store")])
+    assert r.exit_code == 0, r.output
+    assert r.stderr.splitlines() == ["warning: radar_1.bin holds 2 frames but configs.yml num_trigger is 3 (the recording "
+                                     "stopped early); every frame in the file is used, as the public code does"]
+    assert "short-rec: ingested 3 cell(s)" in r.stdout
+
+
 def test_inconsistencies_are_format_errors(recording):
     base, rel, _ = recording
     with pytest.raises(FormatError, match=r"activates 3 radar\(s\).*manifest lists 2"):
