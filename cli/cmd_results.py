@@ -55,21 +55,28 @@ def register(app: typer.Typer) -> None:
     def summary(
         experiment: Annotated[str | None, typer.Option("--experiment", "-e")] = None,
         algorithm: Annotated[str | None, typer.Option("--algorithm", "-a")] = None,
+        sweep_id: Annotated[str | None, typer.Option("--sweep-id", help="Only this results partition.")] = None,
+        code_version: Annotated[str | None, typer.Option(
+            "--code-version", help="Only the runs of this code version (`current`: this checkout's).")] = None,
         store: StoreOpt = None,
         json_out: JsonOpt = False,
         debug: DebugOpt = False,
     ) -> None:
-        """Median / 90th percentile / mean of every metric per experiment, algorithm and variant."""
+        """Median / 90th percentile / mean of every metric per experiment, algorithm and variant.
+
+        Runs of every code version are pooled unless `--code-version` picks one (a rerun after a code
+        change adds rows under new run keys).
+        """
         from radarflow.catalog import results as rs
         from radarflow.catalog.storage import Location
+        from radarflow.catalog.version import code_version as current
 
         where, args = "", []
-        if experiment:
-            where += " AND experiment = ?"
-            args.append(experiment)
-        if algorithm:
-            where += " AND algorithm = ?"
-            args.append(algorithm)
+        for col, val in (("experiment", experiment), ("algorithm", algorithm), ("sweep_id", sweep_id),
+                         ("code_version", current() if code_version == "current" else code_version)):
+            if val:
+                where += f" AND {col} = ?"
+                args.append(val)
         con = rs.connect(Location.parse(store_root(store)))
         cur = con.execute(SUMMARY_SQL.format(where=where), args)
         cols, rows = [d[0] for d in cur.description], cur.fetchall()

@@ -72,6 +72,12 @@ def test_cli_run_query_summary_explain_through_prefect(uwb_store, tmp_path):
     assert json.loads(r.stdout) == [{"n": 4}]
     r = runner.invoke(app, ["results", "summary", "--store", uwb_store, "--json"])
     assert any(row["metric"] == "chamfer" for row in json.loads(r.stdout))
+    r = runner.invoke(app, ["results", "summary", "--store", uwb_store, "--json", "--sweep-id", "cli-test",
+                            "--code-version", "current"])
+    rows = json.loads(r.stdout)
+    assert {row["metric"] for row in rows} >= {"chamfer", "detections"}
+    r = runner.invoke(app, ["results", "summary", "--store", uwb_store, "--json", "--code-version", "0.0.0+older"])
+    assert json.loads(r.stdout) == []
     r = runner.invoke(app, ["results", "explain", key, "--store", uwb_store, "--json"])
     info = json.loads(r.stdout)
     assert info["experiment"] == "flow-uwb" and info["params"]["sigma_i_m"] == 0.05 and info["sources"]
