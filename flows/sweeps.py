@@ -225,6 +225,26 @@ def sweep_body(spec_path: str, store_url: str, resume: bool, progress: bool, sub
     return summary
 
 
+def _shared_api_env() -> dict[str, str]:
+    """``PREFECT_API_URL`` of this process's ephemeral Prefect API server, for the sweep's worker processes.
+
+    Without a configured API URL every worker process would start its own ephemeral server (a uvicorn
+    subprocess) on the same SQLite database as this process's: three servers per sweep, each seconds to
+    start.  One clean-clone CI run (2026-12-21) hung in the rerun of a killed sweep, its tasks never
+    reported complete, with those three servers up; that they caused it is not established.  Empty when
+    a server is configured (``PREFECT_API_URL``) or ephemeral mode is off.
+    """
+    from prefect.settings import PREFECT_API_URL, PREFECT_SERVER_EPHEMERAL_ENABLED
+
+    if PREFECT_API_URL.value() or not PREFECT_SERVER_EPHEMERAL_ENABLED.value():
+        return {}
+    from prefect.server.api.server import SubprocessASGIServer
+
+    server = SubprocessASGIServer()  # port None: the instance this process's own Prefect client starts and uses
+    server.start()
+    return {"PREFECT_API_URL": server.api_url}
+
+
 def run_sweep(spec_path: str | Path, store_url: str, *, scheduler: str | None = None, resume: bool = True,
               progress: bool = True, processes: bool = True) -> dict:
     """Run a sweep once: validate, start (or join) a dask cluster, run the Prefect flow.
@@ -241,8 +261,9 @@ def run_sweep(spec_path: str | Path, store_url: str, *, scheduler: str | None = 
     if scheduler is None:
         from distributed import LocalCluster
 
+        # env (set by each worker's nanny) exists for worker processes only
         cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=processes, dashboard_address=None,
-                               silence_logs=logging.WARNING)
+                               silence_logs=logging.WARNING, **({"env": _shared_api_env()} if processes else {}))
         scheduler = cluster.scheduler_address
     try:
         f = sweep_flow.with_options(task_runner=DaskTaskRunner(address=scheduler))
