@@ -110,6 +110,21 @@ def test_sigkilled_sweep_rerun_matches_uninterrupted(uwb_store, tmp_path):
     assert _rows(str(clean)) == rows
 
 
+def test_sweep_workers_get_this_process_api_server_not_their_own():
+    """In ephemeral mode the worker env names the server this process's Prefect client uses; with a configured
+    server (PREFECT_API_URL) the workers are left to it."""
+    from prefect.server.api.server import SubprocessASGIServer
+    from prefect.settings import PREFECT_API_URL, temporary_settings
+
+    from radarflow.flows.sweeps import _shared_api_env
+
+    env = _shared_api_env()
+    assert env == {"PREFECT_API_URL": SubprocessASGIServer().api_url}
+    _wait_http(env["PREFECT_API_URL"] + "/health", 60)
+    with temporary_settings({PREFECT_API_URL: "http://127.0.0.1:9/api"}):
+        assert _shared_api_env() == {}
+
+
 def test_scheduled_sweep_on_real_prefect_server(uwb_store, tmp_path):
     import socket
 
