@@ -49,12 +49,39 @@ def _check_claimed_shapes(group: zarr.Group, path: Path) -> None:
                     f"native file {path.name!r}: {name!r} claims {arr.shape[dims.index(dim)]:,} {dim} entries, more "
                     f"than the {MAX_FRAMES:,} per cell radarflow imports; the metadata is corrupt, or split the capture"
                 )
+        if name == "iq" and any(d in dims for d in ("frame", "slow_time")):
+            _check_iq_backed(arr, dims, path)
         if name != "iq" and math.prod(arr.shape) > MAX_LOADED_VALUES:
             raise FormatError(
                 f"native file {path.name!r}: {name!r} claims shape {tuple(arr.shape)} ({math.prod(arr.shape):,} values, "
                 f"more than the {MAX_LOADED_VALUES:,} radarflow reads whole); the metadata is corrupt, or split the "
                 f"experiment"
             )
+
+
+def _check_iq_backed(arr: zarr.Array, dims: list[str], path: Path) -> None:
+    """Refuse an ``iq`` whose stored chunks cannot hold even half the frames it claims.
+
+    zarr reads a chunk that is not stored as its fill value, so a ``zarr.json`` whose frame count
+    was raised (or a copy that lost its chunk files) would be read, checked and written frame block
+    by frame block, as zeros: hours of work and a store of fill values.  Each stored chunk backs at
+    most its own extent along the frame axis, so ``stored chunks x frames per chunk`` bounds the
+    frames that hold data whatever the other axes.  The bound is loose on purpose: cells that were
+    not captured, and chunks that zarr left out because they held only the fill value (a run of
+    zero-filled dropped frames), still import.
+    """
+    dim = "frame" if "frame" in dims else "slow_time"
+    axis = dims.index(dim)
+    claimed, per_chunk = int(arr.shape[axis]), int(arr.chunks[axis])
+    if claimed == 0:
+        return
+    stored = int(arr.nchunks_initialized)
+    if 2 * stored * per_chunk < claimed:
+        raise FormatError(
+            f"native file {path.name!r}: 'iq' claims {claimed:,} {dim} entries but its {stored:,} stored chunks of "
+            f"{per_chunk:,} hold at most {stored * per_chunk:,}; the file is truncated or its zarr.json was edited "
+            f"(re-export it with 'radarflow export')"
+        )
 
 
 def open_native(path: Path) -> xr.Dataset:

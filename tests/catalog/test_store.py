@@ -259,3 +259,29 @@ def test_open_reuses_metadata_only_while_the_experiment_is_unchanged(tmp_path, s
         got = s.open("cached", dask=dask_backed)
         assert got.sizes["slow_time"] == 50
         np.testing.assert_array_equal(got.iq.values, new.iq.values)
+
+
+def test_native_with_unstored_chunks_still_imports(tmp_path, store_root):
+    """zarr leaves out chunks that hold only the fill value (a cell not captured, a run of dropped frames):
+    such a file imports; only a claim no stored chunk can hold is refused (hardening case native_inflated_frame_claim)."""
+    ds = spec_uwb(n_slow=64)
+    iq, valid, cap = ds.iq.values.copy(), ds.frame_valid.values.copy(), ds.captured.values.copy()
+    cap[0, 1, 0, 1] = False  # pose 1, trial t001 not captured: every chunk of it is the fill value
+    iq[0, 1, 0, 1] = np.nan
+    valid[0, 1, 0, 1] = False
+    iq[0, 0, 0, 0, 32:] = np.nan  # pose 0, trial t000: its last 32 frames dropped
+    valid[0, 0, 0, 0, 32:] = False
+    ds = ds.assign(iq=(ds.iq.dims, iq, ds.iq.attrs), frame_valid=(ds.frame_valid.dims, valid, ds.frame_valid.attrs),
+                   captured=(ds.captured.dims, cap, ds.captured.attrs))
+    ds.iq.encoding["chunks"] = (1, 1, 1, 1, 8, 30)
+    m = write_native_experiment(tmp_path / "e", ds, "sparse-native")
+    chunks = tmp_path / "e" / "data.zarr" / "iq" / "c" / "0"
+    gone = [chunks / "1" / "0" / "1" / str(k) / "0" for k in range(8)] + [chunks / "0" / "0" / "0" / str(k) / "0" for k in range(4, 8)]
+    for p in gone:  # as a writer with write_empty_chunks=False leaves them out
+        p.unlink()
+    assert len([p for p in chunks.rglob("*") if p.is_file()]) == 4 * 8 - 12
+    rep = Store(store_root).ingest(m)
+    assert len(rep.written) == 3
+    got = open_experiment("sparse-native", store=store_root)
+    np.testing.assert_array_equal(got.iq.values[0, 0, 0, 0, :32], iq[0, 0, 0, 0, :32])
+    np.testing.assert_array_equal(got.iq.values[0, 1, 0, 0], iq[0, 1, 0, 0])

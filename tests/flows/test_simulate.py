@@ -245,3 +245,18 @@ def test_sweep_cache_key_follows_the_scene_file_content(tmp_path):
     assert scenario_experiment_name(ref, 0) != first
     builtin = ExperimentRef(scenario="hydra-fig11", set={"frames": "1"})
     assert scenario_experiment_name(builtin, 0).startswith("hydra-fig11-s0-")
+
+
+def test_fig12_background_option_adds_the_empty_scene_as_background_trial():
+    """``--set background=true`` adds the empty scene as trial ``bg`` (no human, no truth), marked background."""
+    fn = load_all()["hydra-fig12-setup2"].fn
+    plain = fn(0, dict(HYDRA_SMALL, grid_step_m="5"))
+    with_bg = fn(0, dict(HYDRA_SMALL, grid_step_m="5", background="true"))
+    trials = [c["trial"] for c in with_bg.manifest["captures"]]
+    assert trials == [c["trial"] for c in plain.manifest["captures"]] + ["bg"]
+    assert [c.get("background", False) for c in with_bg.manifest["captures"]] == [False] * (len(trials) - 1) + [True]
+    assert "bg" not in {t["trial"] for t in with_bg.manifest["truth"]}
+    bg, first = with_bg.captures[-1].arrays["iq"], with_bg.captures[0].arrays["iq"]
+    assert bg.shape == first.shape and not np.allclose(bg, first)  # the human's echo is what differs
+    with pytest.raises(ValueError, match="--set background='yes': valid values are true, false"):
+        fn(0, dict(HYDRA_SMALL, grid_step_m="5", background="yes"))

@@ -594,6 +594,18 @@ def native_absurd_frame_claim(d):
     return m
 
 
+def native_inflated_frame_claim(d):
+    """The slow_time-shaped arrays claim 5,000,000 entries (under MAX_FRAMES) that no stored chunk holds."""
+    m = native(d)
+    for zj in (d / "data.zarr").rglob("zarr.json"):
+        meta = json.loads(zj.read_text())
+        dims = meta.get("dimension_names") or []
+        if meta.get("node_type") == "array" and "slow_time" in dims:
+            meta["shape"][dims.index("slow_time")] = 5_000_000
+            zj.write_text(json.dumps(meta))
+    return m
+
+
 def native_truth_not_json(d):
     ds = spec_uwb(experiment="bad-exp")
     ds.attrs["truth"] = "{not json"
@@ -921,6 +933,8 @@ CORPUS: list[Case] = [
     Case(native_empty_zip, ("native file 'data.zip' is not a zarr v3 experiment",)),
     Case(native_kind_mismatch, ("native file is a 'uwb' experiment but the manifest says kind 'fmcw'",)),
     Case(native_nothing_captured, ("'data.zarr' holds no captured cell",)),
+    Case(native_inflated_frame_claim, ("native file 'data.zarr'", "'iq' claims 5,000,000 slow_time entries",
+                                       "truncated or its zarr.json was edited")),
     Case(native_absurd_frame_claim, ("native file 'data.zarr'", "claims 1,000,000,000,000 slow_time entries",
                                      "metadata is corrupt")),
     Case(native_truth_not_json, ("'data.zarr'", "attr 'truth' is not a JSON string")),
