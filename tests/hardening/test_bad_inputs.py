@@ -582,28 +582,26 @@ def native_nothing_captured(d):
     return native(d, ds)
 
 
-def native_absurd_frame_claim(d):
-    """Every slow_time-shaped array's zarr.json claims 10**12 entries (xarray would load the coordinate on open)."""
+def _native_slow_time_claim(d, n: int):
+    """A good native file whose every slow_time-shaped array's zarr.json then claims ``n`` entries."""
     m = native(d)
     for zj in (d / "data.zarr").rglob("zarr.json"):
         meta = json.loads(zj.read_text())
         dims = meta.get("dimension_names") or []
         if meta.get("node_type") == "array" and "slow_time" in dims:
-            meta["shape"][dims.index("slow_time")] = 10**12
+            meta["shape"][dims.index("slow_time")] = n
             zj.write_text(json.dumps(meta))
     return m
+
+
+def native_absurd_frame_claim(d):
+    """10**12 slow_time entries claimed (xarray would load the coordinate on open)."""
+    return _native_slow_time_claim(d, 10**12)
 
 
 def native_inflated_frame_claim(d):
-    """The slow_time-shaped arrays claim 5,000,000 entries (under MAX_FRAMES) that no stored chunk holds."""
-    m = native(d)
-    for zj in (d / "data.zarr").rglob("zarr.json"):
-        meta = json.loads(zj.read_text())
-        dims = meta.get("dimension_names") or []
-        if meta.get("node_type") == "array" and "slow_time" in dims:
-            meta["shape"][dims.index("slow_time")] = 5_000_000
-            zj.write_text(json.dumps(meta))
-    return m
+    """5,000,000 slow_time entries claimed (under MAX_FRAMES) that no stored chunk holds (a 40-frame file)."""
+    return _native_slow_time_claim(d, 5_000_000)
 
 
 def native_truth_not_json(d):
