@@ -78,9 +78,9 @@ def _check_iq_backed(arr: zarr.Array, dims: list[str], path: Path) -> None:
     stored = int(arr.nchunks_initialized)
     if 2 * stored * per_chunk < claimed:
         raise FormatError(
-            f"native file {path.name!r}: 'iq' claims {claimed:,} {dim} entries but its {stored:,} stored chunks of "
-            f"{per_chunk:,} hold at most {stored * per_chunk:,}; the file is truncated or its zarr.json was edited "
-            f"(re-export it with 'radarflow export')"
+            f"native file {path.name!r}: 'iq' claims {claimed:,} {dim} entries but its stored chunks ({stored:,}, "
+            f"{per_chunk:,} entries each along {dim}) hold at most {stored * per_chunk:,}; the file is truncated or its "
+            f"zarr.json was edited (re-export it with 'radarflow export')"
         )
 
 
