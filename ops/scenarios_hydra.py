@@ -247,17 +247,17 @@ def hydra_fig11(seed: int, overrides: dict[str, str]) -> SimulatedExperiment:
 
 
 # -- Fig. 12 ------------------------------------------------------------------------------------------------
-def _grid_trials(env: Scene, points: list[tuple[float, float]], overrides: dict[str, str] | None = None, default_bg: str = "false"
+def _grid_trials(env: Scene, points: list[tuple[float, float]], overrides: dict[str, str] | None = None
                  ) -> list[tuple[str, Scene, bool]]:
     """One trial per grid point, plus the empty scene as trial ``bg`` when ``--set background=true``."""
     trials = [(f"t{i:03d}", env + Scene((PointObject("human", "human", x, y),)), False) for i, (x, y) in enumerate(points)]
-    if opt_choice(overrides or {}, "background", default_bg, ("true", "false")) == "true":
+    if opt_choice(overrides or {}, "background", "false", ("true", "false")) == "true":
         trials.append(("bg", env, True))
     return trials
 
 
 GRID_OPTIONS = dict(OPTIONS, grid_step_m="human grid spacing (m); larger means fewer trials",
-                    background="true | false: also capture the empty scene as trial bg, subtracted in the "
+                    background="true | false (default): also capture the empty scene as trial bg, subtracted in the "
                                "multi-bounce stages")
 
 
@@ -277,7 +277,7 @@ def hydra_fig12_setup1(seed: int, overrides: dict[str, str]) -> SimulatedExperim
     pts = grid((1.6, 2.8), (0.2, 2.2), step)
     beams = list(np.arange(-30.0, 31.0, 10.0))
     return _run_trials("hydra-fig12-setup1", "Hydra Fig. 12(a): around-corner grid at a U-shaped staircase",
-                       _grid_trials(u_staircase(), pts, overrides, "false"), beams, seed, opts, env=u_staircase())
+                       _grid_trials(u_staircase(), pts, overrides), beams, seed, opts, env=u_staircase())
 
 
 @register_scenario(
@@ -299,7 +299,7 @@ def hydra_fig12_setup2(seed: int, overrides: dict[str, str]) -> SimulatedExperim
         PointObject("trashcan", "trashcan", 0.0, 3.0, role="reflector"),
     ))
     return _run_trials("hydra-fig12-setup2", "Hydra Fig. 12(b): around a corner via a metal trashcan",
-                       _grid_trials(env, grid((1.2, 2.4), (0.8, 2.0), step), overrides, "false"), [0.0], seed, opts, env=env)
+                       _grid_trials(env, grid((1.2, 2.4), (0.8, 2.0), step), overrides), [0.0], seed, opts, env=env)
 
 
 @register_scenario(
@@ -319,7 +319,7 @@ def hydra_fig12_setup3(seed: int, overrides: dict[str, str]) -> SimulatedExperim
     pts = [p for p in grid((-2.0, 2.0), (-1.6, 2.4), step) if abs(p[0]) >= 1.2 - 1e-9]
     env = Scene((PointObject("trashcan", "trashcan", 0.0, 2.5, role="reflector"),))
     return _run_trials("hydra-fig12-setup3", "Hydra Fig. 12(c): front and behind the radar via a metal trashcan",
-                       _grid_trials(env, pts, overrides, "false"), [0.0], seed, opts, env=env)
+                       _grid_trials(env, pts, overrides), [0.0], seed, opts, env=env)
 
 
 # -- Figs. 14-16: single-reflector microbenchmarks ------------------------------------------------------------

@@ -64,11 +64,11 @@ def _check_iq_backed(arr: zarr.Array, dims: list[str], path: Path) -> None:
 
     zarr reads a chunk that is not stored as its fill value, so a ``zarr.json`` whose frame count
     was raised (or a copy that lost its chunk files) would be read, checked and written frame block
-    by frame block, as zeros: hours of work and a store of fill values.  Each stored chunk backs at
-    most its own extent along the frame axis, so ``stored chunks x frames per chunk`` bounds the
-    frames that hold data whatever the other axes.  The bound is loose on purpose: cells that were
-    not captured, and chunks that zarr left out because they held only the fill value (a run of
-    zero-filled dropped frames), still import.
+    by frame block: hours of work and a store of fill values.  Each stored chunk backs at most its
+    own extent along the frame axis, so ``stored chunks x frames per chunk`` bounds the frames that
+    hold data whatever the other axes.  The bound is loose on purpose: cells that were not captured,
+    and chunks that zarr left out because they held only the fill value (a run of dropped frames),
+    still import.
     """
     dim = "frame" if "frame" in dims else "slow_time"
     axis = dims.index(dim)
