@@ -206,6 +206,16 @@ Interpretations and additions, written down (the figures quoted were measured be
 * Baseline (section 5.1): single-bounce detections of eq. (4) over main and
   side lobes, with ghost zeroing but without the cap, variant ``baseline``.
 * TCR maps of several beams are combined by the per-cell maximum.
+* TDM-MIMO captures (one transmitter per ``tx_config``: a single-chip radar over
+  the DCA1000, or the cascade in MIMO mode) run with the same code: each
+  configuration is imaged as its own beam (its one element's pattern has no
+  main lobe to exclude) and combined as section 4.3.7's union.  The
+  configurations are *not* summed coherently as a virtual array, so the
+  angular resolution is the receive array's alone (4 elements on the
+  AWR1843, the 16 sparse ones on the cascade).  Not done: a coherent MIMO
+  mode would sum the complex maps of eqs. 4, 9 and 10 over the
+  configurations before the magnitude, and the leakage tests and anchor
+  illumination would then work on all configurations at once.
 """
 
 from __future__ import annotations

@@ -208,3 +208,49 @@ def test_native_capture_built_from_spec_alone_runs_hydra(tmp_path, store_root, l
     err = dict(rows)
     assert err["double-bounce"] < 0.1 and err["triple-bounce"] < 0.1
     assert err["single-bounce"] > 1.0
+
+
+def test_hydra_on_a_tdm_mimo_dca1000_capture_fast_equals_exact(tmp_path, store_root):
+    """A single-chip TDM-MIMO radar (AWR1843BOOST, TX0 and TX2 in turn) through its real DCA1000 files: ingest and
+    Hydra run, the metal cylinder in view is S1 within 0.15 m, and the fast kernels give the exact twin's
+    detections and maps.  Each TDM configuration is imaged as its own "beam" (section 4.3.7's union), not
+    combined coherently as a virtual array: see the README's Hydra notes."""
+    import numpy as np
+    import yaml
+
+    from radarflow.flows.simulate import write_capture
+    from radarflow.ops.fmcw_sim import FmcwChirp, RadarPose, simulate_radar, tdm_weights
+    from radarflow.ops.scenario_tools import chirp_kwargs
+    from radarflow.ops.scenarios import SimulatedCapture
+    from radarflow.ops.scene import PointObject, Scene, build_arrays
+
+    chirp = FmcwChirp(77e9, 60e12, 10e6, 256, 6e-6, 7e-6, 40e-6)
+    cyl, human = PointObject("c", "cylinder", -0.6, 1.8), PointObject("h", "human", 1.6, 1.2)
+    cap = simulate_radar(build_arrays(Scene((cyl, human))), RadarPose("ti-awr1843boost", 0.0, 0.0, 90.0), chirp,
+                         tdm_weights(3, [0, 2]), n_frames=1, n_chirps=2, rng=np.random.default_rng(0), max_order=2)
+    write_capture(SimulatedCapture("ti-dca1000", "raw/cap", {"iq": cap.iq},
+                                   {"chirp": chirp_kwargs(chirp), "model": "ti-awr1843boost", "tx_order": [0, 2]}), tmp_path)
+    (tmp_path / "experiment.yaml").write_text(yaml.safe_dump({
+        "experiment": "tdm-1843", "kind": "fmcw",
+        "radars": [{"name": "awr", "model": "ti-awr1843boost", "poses": [{"x": 0.0, "y": 0.0, "yaw_deg": 90.0}]}],
+        "captures": [{"radar": "awr", "pose": 0, "trial": "t000", "format": "ti-dca1000", "path": "raw/cap_Raw_0.bin"}],
+        "truth": [{"trial": "t000", "objects": [{"id": "c", "kind": "cylinder", "x": -0.6, "y": 1.8},
+                                                {"id": "h", "kind": "human", "x": 1.6, "y": 1.2}]}],
+    }))
+    s = Store(store_root)
+    s.ingest(tmp_path / "experiment.yaml")
+    (unit,) = plan_units(s, "hydra", "tdm-1843")
+    coarse = {"range_min_m": 1.0, "range_max_m": 3.5, "range_step_m": 0.1, "azimuth_step_deg": 2.0}
+    runs = {m: run_unit(store_root, "hydra", unit, {**coarse, "method": m}, m) for m in ("fast", "exact")}
+    _, rows = rs.query(Location.parse(store_root), "SELECT sweep_id, variant, x_m, y_m FROM detections "
+                                                   "ORDER BY sweep_id, variant, x_m, y_m")
+    by = {m: [r[1:] for r in rows if r[0] == m] for m in runs}
+    assert by["fast"] and [(v, round(x, 6), round(y, 6)) for v, x, y in by["fast"]] == \
+        [(v, round(x, 6), round(y, 6)) for v, x, y in by["exact"]]
+    s1 = [np.array([x, y]) for v, x, y in by["fast"] if v == "single-bounce"]
+    assert min(np.hypot(*(p - [-0.6, 1.8])) for p in s1) < 0.15
+    maps = {m: s.open_product("tdm-1843", "hydra", r["run_keys"]["triple-bounce"]).load() for m, r in runs.items()}
+    for order in ("single_bounce", "double_bounce", "triple_bounce"):
+        f, e = maps["fast"][f"power_{order}"].values, maps["exact"][f"power_{order}"].values
+        assert np.isfinite(e).sum() > 100, order
+        assert np.nanmax(np.abs(f - e)) <= 2e-3 * np.nanmax(e), order  # power: twice the 1e-3 amplitude agreement
