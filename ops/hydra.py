@@ -206,16 +206,24 @@ Interpretations and additions, written down (the figures quoted were measured be
 * Baseline (section 5.1): single-bounce detections of eq. (4) over main and
   side lobes, with ghost zeroing but without the cap, variant ``baseline``.
 * TCR maps of several beams are combined by the per-cell maximum.
-* TDM-MIMO captures (one transmitter per ``tx_config``: a single-chip radar over
-  the DCA1000, or the cascade in MIMO mode) run with the same code: each
-  configuration is imaged as its own beam (its one element's pattern has no
-  main lobe to exclude) and combined as section 4.3.7's union.  The
-  configurations are *not* summed coherently as a virtual array, so the
-  angular resolution is the receive array's alone (4 elements on the
-  AWR1843, the 16 sparse ones on the cascade).  Not done: a coherent MIMO
-  mode would sum the complex maps of eqs. 4, 9 and 10 over the
-  configurations before the magnitude, and the leakage tests and anchor
-  illumination would then work on all configurations at once.
+* TDM-MIMO captures (every ``tx_config`` drives one transmitter: a single-chip
+  radar over the DCA1000, the cascade in MIMO mode): by default
+  (``tx_combine="auto"``) the configurations of one chirp are one beam whose
+  matched filters are summed before the magnitude (:func:`_coherent`): eqs. 4,
+  9 and 10 over the virtual array, SPEC section 1's sum taken over every
+  (configuration, rx, sample), each configuration with its own ``1 / W``.  The
+  paper's model (eq. 7) is one TX weight vector per beam; for TDM the
+  configurations are the MIMO code, and imaging them apart (``"beams"``, the
+  union of section 4.3.7) resolves angle with the receive array alone (16
+  sparse elements on the cascade, 4 on the AWR1843) and adds its grating lobes
+  to S1.  A TDM beam has a flat TX pattern: no main lobe, so the double-bounce
+  stage excludes nothing but the S1 neighbourhoods; every anchor counts as lit.
+  The leakage fits are per configuration (each its own amplitudes) and imaged
+  coherently.  TX-beamformed captures are unchanged (each configuration its own
+  beam; the Fig. 12 harness errors and precisions bit-equal before and after).
+  The OS-CFAR window and guard are in grid cells, sized for the cascade's ~1.3
+  deg beam; on a small array use a coarser ``azimuth_step_deg`` (AWR1843, a
+  cylinder at 1.9 m: 0.23 m off at 1 deg, 0.10 m at 3 deg).
 """
 
 from __future__ import annotations
@@ -302,6 +310,11 @@ class HydraParams(pydantic.BaseModel, extra="forbid"):
     use_background: bool = True
     background_stages: Literal["multi-bounce", "all"] = "multi-bounce"
     tx_configs: list[int] | None = None
+    tx_combine: Literal["auto", "beams", "coherent"] = pydantic.Field(
+        "auto", description="beams: image each tx_config as its own beam and take the union (section 4.3.7); "
+                            "coherent: sum the matched filters of every tx_config of one chirp before the "
+                            "magnitude (a TDM-MIMO virtual array); auto: coherent when every tx_config drives "
+                            "exactly one transmitter (TDM), beams otherwise")
     method: Literal["fast", "exact"] = "fast"
     upsample: int = pydantic.Field(8, ge=2, le=64)
 
@@ -331,12 +344,54 @@ class _Det:
 
 @dataclass
 class _Beam:
-    config: int
-    weights: np.ndarray
+    """One beam of the sweep: one TX configuration, or (``tx_combine="coherent"``) every TDM configuration of one
+    chirp, whose matched filters are summed before the magnitude (:func:`_coherent`)."""
+
+    configs: tuple[int, ...]
+    wrows: np.ndarray  # (C, T): the TX weights of each configuration
     chirp: Chirp
     wavelength_m: float
-    mainlobe_deg: tuple[float, float]
+    mainlobe_deg: tuple[float, float]  # (inf, -inf): no main lobe (a flat pattern: one element per configuration)
     peak_gain: float
+
+    @property
+    def config(self) -> int:
+        """The first configuration: the beam's key."""
+        return self.configs[0]
+
+    @property
+    def weights(self) -> np.ndarray:
+        """The TX weights (T,) of a one-configuration beam."""
+        if len(self.configs) != 1:
+            raise ValueError(f"beam of configurations {self.configs}: use wrows, the weights of each")
+        return self.wrows[0]
+
+
+def _gain(beam: _Beam, tx_pos: np.ndarray, azimuth_deg: np.ndarray) -> np.ndarray:
+    """The beam's far-field TX amplitude pattern: its configuration's :func:`beam_pattern`, or the root of the
+    summed power patterns of configurations combined coherently."""
+    g = [beam_pattern(w, tx_pos, beam.wavelength_m, azimuth_deg) for w in beam.wrows]
+    return g[0] if len(g) == 1 else np.sqrt(np.sum(np.square(g), axis=0))
+
+
+def _coherent(fn, y, beam: _Beam, *args, **kwargs) -> np.ndarray:
+    """A matched filter ``fn(y_c, w_c, ...)`` (linear in the data) summed over the beam's configurations.
+
+    For TDM MIMO this is SPEC section 1's sum extended over the configurations: every (configuration, rx,
+    sample) term of the virtual array, each configuration normalised by its own ``1 / W``.  ``y`` is indexed
+    by configuration (the (tx_config, rx, sample) array, or a dict of fitted data)."""
+    out = fn(y[beam.configs[0]], beam.wrows[0], *args, **kwargs)
+    for c, w in zip(beam.configs[1:], beam.wrows[1:]):
+        out = out + fn(y[c], w, *args, **kwargs)
+    return out
+
+
+def _anchor_mean(fn, y, beam: _Beam, *args, **kwargs) -> np.ndarray:
+    """The paper's average over anchors (pairs) ``(1/K) sum_k |sigma_k|`` of eq. 9 or 10 (``fn``), each
+    ``sigma_k`` summed over the beam's configurations first (:func:`_coherent`)."""
+    if len(beam.configs) == 1:
+        return fn(y[beam.config], beam.wrows[0], *args, average=True, **kwargs)
+    return np.abs(_coherent(fn, y, beam, *args, average=False, **kwargs)).mean(axis=0)
 
 
 # ----------------------------------------------------------------------------- geometry helpers
@@ -399,12 +454,23 @@ def _beams(cell: xr.Dataset, params: HydraParams, elements: Elements) -> list[_B
             continue
         f0 = float(f0s[c] if f0s.size > 1 else f0s[0])
         lam = C / centre_frequency_hz(f0, s, t_adc, n_s, fs)
-        g = beam_pattern(w_all[c], elements.tx_pos, lam, _PATTERN_AZ)
-        ml = _mainlobe_of(g, None if beam_az is None else float(beam_az[c]))
-        peak = float(g.max())
-        beams.append(_Beam(c, w_all[c], Chirp(f0, s, fs, t_adc, n_s), lam, ml, peak))
+        beams.append(_Beam((c,), w_all[c][None], Chirp(f0, s, fs, t_adc, n_s), lam, (0.0, 0.0), 0.0))
     if not beams:
         raise ValueError(f"no transmitting configuration among tx_configs {configs!r} (all weights zero)")
+    tdm = len(beams) > 1 and all(np.count_nonzero(np.abs(b.wrows[0]) > 0) == 1 for b in beams)
+    if params.tx_combine == "coherent" or (params.tx_combine == "auto" and tdm):
+        groups = {}
+        for b in beams:
+            groups.setdefault(b.chirp, []).append(b)
+        beams = [_Beam(tuple(b.config for b in g), np.concatenate([b.wrows for b in g]), g[0].chirp, g[0].wavelength_m,
+                       (0.0, 0.0), 0.0) for g in groups.values()]
+    for b in beams:
+        g = _gain(b, elements.tx_pos, _PATTERN_AZ)
+        b.peak_gain = float(g.max())
+        if g.max() - g.min() <= 1e-9 * g.max():  # one element per configuration: no beam, nothing to exclude
+            b.mainlobe_deg = (math.inf, -math.inf)
+        else:
+            b.mainlobe_deg = _mainlobe_of(g, None if beam_az is None or len(b.configs) > 1 else float(beam_az[b.config]))
     return beams
 
 
@@ -582,7 +648,7 @@ def _illuminated(beam: _Beam, anchors: list[_Det], tx_pos: np.ndarray, min_gain_
     if not anchors:
         return []
     peak = beam.peak_gain
-    g = beam_pattern(beam.weights, tx_pos, beam.wavelength_m, np.array([a.azimuth_deg for a in anchors]))
+    g = _gain(beam, tx_pos, np.array([a.azimuth_deg for a in anchors]))
     return [a for a, gi in zip(anchors, g) if 20 * np.log10(max(gi, 1e-300) / peak) >= min_gain_db]
 
 
@@ -594,11 +660,12 @@ def _stage_single(ys, beams, elements, grid, cols, params):
     valid = np.ones(xy.shape[:-1], bool)
     tcrs, dets = [], []
     sigmas = {}
-    for chirp in dict.fromkeys(b.chirp for b in beams):  # the beams of one chirp in one multi-beam call
-        group = [b for b in beams if b.chirp == chirp]
-        maps = single_bounce_beams(np.stack([ys[b.config] for b in group]), np.stack([b.weights for b in group]),
+    for chirp in dict.fromkeys(b.chirp for b in beams):  # the configurations of one chirp in one multi-beam call
+        cfgs = [(b, c, w) for b in beams if b.chirp == chirp for c, w in zip(b.configs, b.wrows)]
+        maps = single_bounce_beams(np.stack([ys[c] for _, c, _ in cfgs]), np.stack([w for _, _, w in cfgs]),
                                    elements, chirp, xy, method=params.method, upsample=params.upsample)
-        sigmas.update({b.config: m for b, m in zip(group, maps)})
+        for (b, _, _), m in zip(cfgs, maps):  # a beam of several configurations: their sum (_coherent)
+            sigmas[b.config] = m if b.config not in sigmas else sigmas[b.config] + m
     powers = [np.abs(sigmas[b.config]) ** 2 for b in beams]
     zero = np.zeros((1, 2))
     valids = {c: valid & _in_passband(xy, zero, zero, c, params.max_beat_fraction) for c in {b.chirp for b in beams}}
@@ -638,9 +705,8 @@ def _stage_double(ym, beams, elements, grid, cols, params, s1, q1):
         valid = iso[key] & outside[None, :]
         power = np.full(valid.shape, np.nan)
         if valid.any():
-            mag = double_bounce(ym[b.config], b.weights, elements, b.chirp, xy[valid],
-                                np.array([a.xy for a in anchors]), method=params.method,
-                                upsample=params.upsample, average=True)
+            mag = _anchor_mean(double_bounce, ym, b, elements, b.chirp, xy[valid], np.array([a.xy for a in anchors]),
+                               method=params.method, upsample=params.upsample)
             power[valid] = mag**2
         done.append((b, power, valid, anchors))
     found = _detect([(np.nan_to_num(p), v) for _, p, v, _ in done], params, params.fov_deg >= 180, grid, cols)
@@ -651,7 +717,7 @@ def _stage_double(ym, beams, elements, grid, cols, params, s1, q1):
         if params.leakage_factor > 0 and d:
             if b.chirp not in basis:
                 basis[b.chirp] = known_paths_basis(q1(), np.empty((0, 2)), elements, b.chirp)
-            d = _leakage_test(d, ym[b.config], b, elements, anchors, basis[b.chirp], params)
+            d = _leakage_test(d, ym, b, elements, anchors, basis[b.chirp], params)
         dets += d
     return tcrs, dets
 
@@ -675,23 +741,48 @@ def refine_peak(y: np.ndarray, weights: np.ndarray, elements: Elements, chirp: C
 
     ``levels`` rounds of an ``n x n`` polar search around the current best, each spanning one grid cell
     (``range_step_m`` x ``azimuth_step_deg``) of the previous round's spacing.
+
+    ``y`` (C, R, W) with ``weights`` (C, T) fits configurations combined coherently (TDM MIMO): the sum of
+    their eq. 4 outputs over the root of their summed squared norms.
     """
+    if np.ndim(weights) == 2:
+        rows, ys = np.asarray(weights, complex), np.asarray(y)
+        models = [lambda q, w=w: _single_models(q, w, elements, chirp) for w in rows]
+
+        def fit(pts):
+            sig = sum(single_bounce(yc, w, elements, chirp, pts, method="exact") for yc, w in zip(ys, rows))
+            if norm == "exact":
+                size = np.sqrt(sum((np.abs(m(pts)) ** 2).sum(axis=(1, 2)) for m in models))
+            else:
+                d = np.hypot(*(pts[:, None, :] - elements.tx_pos[None]).transpose(2, 0, 1))  # (P, T)
+                e = np.exp(2j * np.pi * d / (C / chirp.ref_freq_hz))
+                size = np.sqrt(sum(np.abs(e @ w) ** 2 for w in rows))
+            return np.abs(sig) / size
+    else:
+        def fit(pts):
+            if norm == "exact":
+                size = np.sqrt((np.abs(_single_models(pts, weights, elements, chirp)) ** 2).sum(axis=(1, 2)))
+            else:
+                lam = C / chirp.ref_freq_hz
+                d = np.hypot(*(pts[:, None, :] - elements.tx_pos[None]).transpose(2, 0, 1))  # (P, T)
+                size = np.abs(np.exp(2j * np.pi * d / lam) @ np.asarray(weights, complex))
+            return np.abs(single_bounce(y, weights, elements, chirp, pts, method="exact")) / size
     r0, a0 = float(np.hypot(*xy)), float(np.arctan2(xy[1], xy[0]))
     dr, da = range_step_m, np.deg2rad(azimuth_step_deg)
     best = (r0, a0)
     for _ in range(levels):
         rr, aa = np.meshgrid(best[0] + np.linspace(-dr, dr, n) / 2, best[1] + np.linspace(-da, da, n) / 2, indexing="ij")
         pts = np.stack([rr * np.cos(aa), rr * np.sin(aa)], -1).reshape(-1, 2)
-        if norm == "exact":
-            size = np.sqrt((np.abs(_single_models(pts, weights, elements, chirp)) ** 2).sum(axis=(1, 2)))
-        else:
-            lam = C / chirp.ref_freq_hz
-            d = np.hypot(*(pts[:, None, :] - elements.tx_pos[None]).transpose(2, 0, 1))  # (P, T)
-            size = np.abs(np.exp(2j * np.pi * d / lam) @ np.asarray(weights, complex))
-        k = int(np.argmax(np.abs(single_bounce(y, weights, elements, chirp, pts, method="exact")) / size))
+        k = int(np.argmax(fit(pts)))
         best = (float(rr.ravel()[k]), float(aa.ravel()[k]))
         dr, da = dr / (n - 1) * 2, da / (n - 1) * 2
     return np.array([best[0] * np.cos(best[1]), best[0] * np.sin(best[1])])
+
+
+def _known_fit(y: np.ndarray, beam: _Beam, basis: np.ndarray, params: HydraParams) -> dict[int, np.ndarray]:
+    """:func:`known_paths_model` of each of the beam's configurations (its own amplitudes per configuration)."""
+    taps = window_taps(params.window, beam.chirp.n_sample)
+    return {c: known_paths_model(y[c], w, basis, taps) for c, w in zip(beam.configs, beam.wrows)}
 
 
 def _leakage_test(dets: list[_Det], y: np.ndarray, beam: _Beam, elements: Elements, anchors: list[_Det],
@@ -705,11 +796,11 @@ def _leakage_test(dets: list[_Det], y: np.ndarray, beam: _Beam, elements: Elemen
     double-bounce path: ``leakage_drops="report"`` keeps it (``reported=False``, it stays in S2),
     ``"anchors"`` drops it.
     """
-    y_known = known_paths_model(y, beam.weights, basis, window_taps(params.window, beam.chirp.n_sample))
+    y_known = _known_fit(y, beam, basis, params)
     # the exact twin at these few points: on the 13-beam benchmark capture its 7 calls took 24.8 ms against the
     # fast kernel's 28.3 ms (whose per-call set-up builds every anchor's range profiles), same decisions
-    leak = double_bounce(y_known, beam.weights, elements, beam.chirp, np.array([d.xy for d in dets]),
-                         np.array([a.xy for a in anchors]), method="exact", average=True) ** 2
+    leak = _anchor_mean(double_bounce, y_known, beam, elements, beam.chirp, np.array([d.xy for d in dets]),
+                        np.array([a.xy for a in anchors]), method="exact") ** 2
     ok = [d.power >= params.leakage_factor * lk for d, lk in zip(dets, leak)]
     if params.leakage_drops == "anchors":
         return [d for d, k in zip(dets, ok) if k]
@@ -722,11 +813,12 @@ def _refined_s1(ym, beams: list[_Beam], elements: Elements, s1: list[_Det], para
     """S1 positions refined off the grid (:func:`refine_peak`), each in the beam that lights it most: (Q, 2)."""
     out = []
     az = np.array([a.azimuth_deg for a in s1])
-    gain = np.array([beam_pattern(b.weights, elements.tx_pos, b.wavelength_m, az) / b.peak_gain for b in beams])
+    gain = np.array([_gain(b, elements.tx_pos, az) / b.peak_gain for b in beams])
     for a, g in zip(s1, gain.T):
         b = beams[int(np.argmax(g))]
-        out.append(refine_peak(ym[b.config], b.weights, elements, b.chirp, a.xy, params.range_step_m,
-                               params.azimuth_step_deg, norm="centre"))
+        y = ym[b.config] if len(b.configs) == 1 else np.stack([ym[c] for c in b.configs])
+        out.append(refine_peak(y, b.wrows[0] if len(b.configs) == 1 else b.wrows, elements, b.chirp, a.xy,
+                               params.range_step_m, params.azimuth_step_deg, norm="centre"))
     return np.array(out).reshape(-1, 2)
 
 
@@ -807,8 +899,8 @@ def _stage_triple(ym, beams, elements, grid, params, s1, s2, q1):
         valid = iso[key]
         power = np.full(valid.shape, np.nan)
         if valid.any():
-            mag = triple_bounce(ym[b.config], b.weights, elements, b.chirp, xy[valid], np.array(pairs),
-                                method=params.method, upsample=params.upsample, average=True)
+            mag = _anchor_mean(triple_bounce, ym, b, elements, b.chirp, xy[valid], np.array(pairs),
+                               method=params.method, upsample=params.upsample)
             power[valid] = mag**2
         done.append((b, power, valid, pairs))
     found = _detect([(np.nan_to_num(p), v) for _, p, v, _ in done], params, True, grid, cols)
@@ -819,10 +911,9 @@ def _stage_triple(ym, beams, elements, grid, params, s1, s2, q1):
             if b.chirp not in basis:
                 basis[b.chirp] = known_paths_basis(q1(), np.array([x.xy for x in s2]).reshape(-1, 2), elements,
                                                    b.chirp)
-            y_known = known_paths_model(ym[b.config], b.weights, basis[b.chirp],
-                                        window_taps(params.window, b.chirp.n_sample))
-            leak = triple_bounce(y_known, b.weights, elements, b.chirp, np.array([x.xy for x in d]), np.array(pairs),
-                                 method=params.method, upsample=params.upsample, average=True) ** 2
+            y_known = _known_fit(ym, b, basis[b.chirp], params)
+            leak = _anchor_mean(triple_bounce, y_known, b, elements, b.chirp, np.array([x.xy for x in d]),
+                                np.array(pairs), method=params.method, upsample=params.upsample) ** 2
             d = [x for x, lk in zip(d, leak) if x.power >= params.triple_leakage_factor * lk]
         dets += d
     return tcrs, dets
@@ -928,7 +1019,8 @@ def hydra_localize(cell: xr.Dataset, params: HydraParams, *, background: xr.Data
     extra = {"local": {"S1": [d.xy.tolist() for d in s1], "S2": [d.xy.tolist() for d in s2],
                        "S2_reported": [d.xy.tolist() for d in s2 if d.reported],
                        "S3": [d.xy.tolist() for d in s3]},
-             "beams": [b.config for b in beams], "mainlobe_deg": [b.mainlobe_deg for b in beams]}
+             "beams": [b.config if len(b.configs) == 1 else list(b.configs) for b in beams],
+             "mainlobe_deg": [b.mainlobe_deg for b in beams]}
     return AlgorithmResult(dets, ds, extra)
 
 

@@ -212,9 +212,8 @@ def test_native_capture_built_from_spec_alone_runs_hydra(tmp_path, store_root, l
 
 def test_hydra_on_a_tdm_mimo_dca1000_capture_fast_equals_exact(tmp_path, store_root):
     """A single-chip TDM-MIMO radar (AWR1843BOOST, TX0 and TX2 in turn) through its real DCA1000 files: ingest and
-    Hydra run, the metal cylinder in view is S1 within 0.15 m, and the fast kernels give the exact twin's
-    detections and maps.  Each TDM configuration is imaged as its own "beam" (section 4.3.7's union), not
-    combined coherently as a virtual array: see the README's Hydra notes."""
+    Hydra run (the two configurations combined coherently, ``tx_combine=auto``), the metal cylinder in view is S1
+    within 0.15 m, and the fast kernels give the exact twin's detections and maps."""
     import numpy as np
     import yaml
 

@@ -57,12 +57,14 @@ def if_signal(scatterers: list[np.ndarray], weights: np.ndarray, tx_pos: np.ndar
 
 def make_cell(scatterers: list[np.ndarray], beams_deg: list[float], *, max_order: int = 3, noise: float = 1e-6,
               n_frame: int = 3, seed: int = 0, pose_xy=(0.0, 0.0), yaw_deg: float = 90.0,
-              orientation_deg: float = 0.0) -> xr.Dataset:
-    """One SPEC section 3 capture cell (the cascade, TX beamforming, one tx_config per beam)."""
-    ds = build_fmcw(model="ti-awr2243-cascade", n_tx_config=len(beams_deg), n_frame=n_frame, n_chirp=2,
+              orientation_deg: float = 0.0, tdm: bool = False) -> xr.Dataset:
+    """One SPEC section 3 capture cell (the cascade, TX beamforming, one tx_config per beam; ``tdm``: TDM MIMO
+    instead, TX4..TX12 in turn, one tx_config each, ``beams_deg`` ignored)."""
+    n_cfg = 9 if tdm else len(beams_deg)
+    ds = build_fmcw(model="ti-awr2243-cascade", n_tx_config=n_cfg, n_frame=n_frame, n_chirp=2,
                     n_sample=N_SAMPLE, orientations=(orientation_deg,), seed=seed)
     tx, rx = ds.tx_pos.values[0], ds.rx_pos.values[0]
-    w = beam_weights(tx, beams_deg)
+    w = np.eye(len(tx), dtype=complex)[3:] if tdm else beam_weights(tx, beams_deg)
     y = if_signal(scatterers, w, tx, rx, max_order=max_order)
     rng = np.random.default_rng(seed)
     shape = ds.iq.shape[4:]
@@ -75,5 +77,6 @@ def make_cell(scatterers: list[np.ndarray], beams_deg: list[float], *, max_order
     ds["adc_start_s"].values[...] = T_ADC
     ds["pose_xy"].values[...] = np.asarray(pose_xy, float)
     ds["pose_yaw_deg"].values[...] = yaw_deg
-    ds["beam_azimuth_deg"] = ("tx_config", np.asarray(beams_deg, float), {"units": "degree", "long_name": "TX beam"})
+    if not tdm:
+        ds["beam_azimuth_deg"] = ("tx_config", np.asarray(beams_deg, float), {"units": "degree", "long_name": "TX beam"})
     return ds.isel(radar=0, pose=0, orientation=0, trial=0)

@@ -353,3 +353,37 @@ def test_known_paths_basis_is_the_spec_model_of_the_known_paths():
         np.testing.assert_allclose(known_paths_basis(q1, s2, el, short),
                                    fmcw_model(lengths, short.sample_times(), short.start_freq_hz,
                                               short.slope_hz_per_s), atol=1e-10)
+
+
+def test_tdm_configurations_are_combined_coherently_as_a_virtual_array():
+    """TDM MIMO (the cascade's TX4..TX12 in turn): by default (``tx_combine="auto"``) the nine configurations
+    are one beam whose eq. 4 map is |sum_c sigma_c|^2, the SPEC sum over every (configuration, rx, sample);
+    ``"beams"`` images each on its own.  Two points 2.5 m out, 3 deg apart: the virtual array resolves them
+    into exactly two S1 objects, each within 0.1 m; one configuration alone (16 sparse receivers) does not, and
+    the union of the nine configurations imaged apart holds their grating lobes as well."""
+    from radarflow.ops.hydra import _beams
+    from radarflow.ops.multibounce import Elements, single_bounce
+    from radarflow.ops.range import cell_if_vectors
+
+    a, b = polar(2.5, 10.0), polar(2.5, 13.0)
+    cell = make_cell([a, b], [], tdm=True, max_order=1, noise=1e-5)
+    coarse = dict(range_min_m=2.0, range_max_m=3.0, range_step_m=0.06, azimuth_step_deg=1.0, max_order=1,
+                  merge_radius_m=0.05)
+    el = Elements(cell["tx_pos"].transpose("tx", "xy").values, cell["rx_pos"].transpose("rx", "xy").values)
+    (beam,) = _beams(cell, HydraParams(**coarse), el)
+    assert beam.configs == tuple(range(9)) and beam.mainlobe_deg == (np.inf, -np.inf)
+    assert len(_beams(cell, HydraParams(**coarse, tx_combine="beams"), el)) == 9
+    coh = hydra_localize(cell, HydraParams(**coarse, method="exact", window="none"))
+    y, _ = cell_if_vectors(cell, window="none")
+    w = cell["tx_weights"].transpose("tx_config", "tx").values
+    power = coh.maps["power_single_bounce"]
+    for r_m, az in ((2.5, 10.0), (2.44, 13.0), (2.8, 40.0)):
+        i, j = np.argmin(np.abs(power.range_m.values - r_m)), np.argmin(np.abs(power.azimuth_deg.values - az))
+        p = polar(float(power.range_m[i]), float(power.azimuth_deg[j]))[None]
+        want = abs(sum(single_bounce(y[c], w[c], el, beam.chirp, p, method="exact")[0] for c in range(9))) ** 2
+        np.testing.assert_allclose(float(power[i, j]), want, rtol=1e-5)  # the map is float32
+    assert len(_local(coh, "single-bounce")) == 2 and max(_err(coh, "single-bounce", t) for t in (a, b)) < 0.1
+    one = hydra_localize(cell, HydraParams(**coarse, tx_configs=[4]))
+    assert max(_err(one, "single-bounce", t) for t in (a, b)) > 0.1
+    apart = hydra_localize(cell, HydraParams(**coarse, tx_combine="beams"))  # the union adds their grating lobes
+    assert len(_local(apart, "single-bounce")) > 2
