@@ -745,28 +745,21 @@ def refine_peak(y: np.ndarray, weights: np.ndarray, elements: Elements, chirp: C
     ``y`` (C, R, W) with ``weights`` (C, T) fits configurations combined coherently (TDM MIMO): the sum of
     their eq. 4 outputs over the root of their summed squared norms.
     """
-    if np.ndim(weights) == 2:
-        rows, ys = np.asarray(weights, complex), np.asarray(y)
-        models = [lambda q, w=w: _single_models(q, w, elements, chirp) for w in rows]
+    rows = np.asarray(weights, complex).reshape(-1, np.shape(weights)[-1])
+    ys = np.asarray(y).reshape(len(rows), *np.shape(y)[-2:])
 
-        def fit(pts):
-            sig = sum(single_bounce(yc, w, elements, chirp, pts, method="exact") for yc, w in zip(ys, rows))
-            if norm == "exact":
-                size = np.sqrt(sum((np.abs(m(pts)) ** 2).sum(axis=(1, 2)) for m in models))
-            else:
-                d = np.hypot(*(pts[:, None, :] - elements.tx_pos[None]).transpose(2, 0, 1))  # (P, T)
-                e = np.exp(2j * np.pi * d / (C / chirp.ref_freq_hz))
-                size = np.sqrt(sum(np.abs(e @ w) ** 2 for w in rows))
-            return np.abs(sig) / size
-    else:
-        def fit(pts):
-            if norm == "exact":
-                size = np.sqrt((np.abs(_single_models(pts, weights, elements, chirp)) ** 2).sum(axis=(1, 2)))
-            else:
-                lam = C / chirp.ref_freq_hz
-                d = np.hypot(*(pts[:, None, :] - elements.tx_pos[None]).transpose(2, 0, 1))  # (P, T)
-                size = np.abs(np.exp(2j * np.pi * d / lam) @ np.asarray(weights, complex))
-            return np.abs(single_bounce(y, weights, elements, chirp, pts, method="exact")) / size
+    def size_of(pts, w):  # ||m_q|| of one configuration
+        if norm == "exact":
+            return np.sqrt((np.abs(_single_models(pts, w, elements, chirp)) ** 2).sum(axis=(1, 2)))
+        d = np.hypot(*(pts[:, None, :] - elements.tx_pos[None]).transpose(2, 0, 1))  # (P, T)
+        return np.abs(np.exp(2j * np.pi * d / (C / chirp.ref_freq_hz)) @ w)
+
+    def fit(pts):
+        if len(rows) == 1:
+            return np.abs(single_bounce(ys[0], rows[0], elements, chirp, pts, method="exact")) / size_of(pts, rows[0])
+        sig = sum(single_bounce(yc, w, elements, chirp, pts, method="exact") for yc, w in zip(ys, rows))
+        return np.abs(sig) / np.sqrt(sum(size_of(pts, w) ** 2 for w in rows))
+
     r0, a0 = float(np.hypot(*xy)), float(np.arctan2(xy[1], xy[0]))
     dr, da = range_step_m, np.deg2rad(azimuth_step_deg)
     best = (r0, a0)
