@@ -809,9 +809,8 @@ def _refined_s1(ym, beams: list[_Beam], elements: Elements, s1: list[_Det], para
     gain = np.array([_gain(b, elements.tx_pos, az) / b.peak_gain for b in beams])
     for a, g in zip(s1, gain.T):
         b = beams[int(np.argmax(g))]
-        y = ym[b.config] if len(b.configs) == 1 else np.stack([ym[c] for c in b.configs])
-        out.append(refine_peak(y, b.wrows[0] if len(b.configs) == 1 else b.wrows, elements, b.chirp, a.xy,
-                               params.range_step_m, params.azimuth_step_deg, norm="centre"))
+        out.append(refine_peak(ym[list(b.configs)], b.wrows, elements, b.chirp, a.xy, params.range_step_m,
+                               params.azimuth_step_deg, norm="centre"))
     return np.array(out).reshape(-1, 2)
 
 
