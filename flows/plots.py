@@ -170,7 +170,8 @@ def plot_product(store: Store, algorithm: str, experiment: str, out: Path, *, tr
         fig, axes = plt.subplots(1, len(maps), figsize=(5.2 * len(maps), 5), squeeze=False)
         dets = _detections_of(store, json.loads(prod.attrs.get("run_keys", "{}")))
         for ax, name in zip(axes[0], maps):
-            _draw_map(ax, prod[name], ds, unit)
+            mesh = _draw_map(ax, prod[name], ds, unit)
+            fig.colorbar(mesh, ax=ax, shrink=0.8, label=_colour_label(prod[name]))
             _draw_truth_and_radars(ax, ds, unit.get("trial"))
             _draw_detections(ax, algorithm, name, dets)
             ax.set(title=name, xlabel="x (m)", ylabel="y (m)", aspect="equal")
@@ -230,7 +231,7 @@ def _draw_detections(ax, algorithm: str, panel: str, dets: list[tuple]) -> None:
                 path_effects=[patheffects.withStroke(linewidth=3, foreground="k")])
 
 
-def _draw_map(ax, da: xr.DataArray, ds: xr.Dataset, unit: dict) -> None:
+def _draw_map(ax, da: xr.DataArray, ds: xr.Dataset, unit: dict):
     vals = np.asarray(da.values, float)
     rdim = next((d for d in da.dims if "range" in d), None)
     adim = next((d for d in da.dims if "azimuth" in d or "angle" in d), None)
@@ -245,12 +246,18 @@ def _draw_map(ax, da: xr.DataArray, ds: xr.Dataset, unit: dict) -> None:
         # explicit polar cell edges (midpoints, extended by half a step at both ends): the cell
         # centres mapped to x, y are not monotonic, so pcolormesh cannot infer the edges itself
         R, A = np.meshgrid(_edges(r), _edges(a), indexing="ij")
-        ax.pcolormesh(px + R * np.cos(yaw + A), py + R * np.sin(yaw + A), np.asarray(da.values, float),
-                      shading="flat", cmap="inferno", norm=_norm(vals))
-        return
+        return ax.pcolormesh(px + R * np.cos(yaw + A), py + R * np.sin(yaw + A), np.asarray(da.values, float),
+                             shading="flat", cmap="inferno", norm=_norm(vals))
     ydim, xdim = da.dims
     x, y = np.asarray(da[xdim].values, float), np.asarray(da[ydim].values, float)
-    ax.imshow(vals, origin="lower", extent=[x[0], x[-1], y[0], y[-1]], cmap="inferno", aspect="auto", norm=_norm(vals))
+    return ax.imshow(vals, origin="lower", extent=[x[0], x[-1], y[0], y[-1]], cmap="inferno", aspect="auto",
+                     norm=_norm(vals))
+
+
+def _colour_label(da: xr.DataArray) -> str:
+    """The colour bar's label: the map's ``units`` (the panel title names the map) and the stretch."""
+    units = str(da.attrs.get("units") or "1")
+    return ("linear" if units == "1" else units) + ", gamma-0.4 colours"
 
 
 def _edges(c: np.ndarray) -> np.ndarray:

@@ -7,7 +7,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import xarray as xr
 
-from radarflow.flows.plots import _cdf_order, _draw_detections, _draw_truth_and_radars, _legend
+from radarflow.flows.plots import _cdf_order, _colour_label, _draw_detections, _draw_truth_and_radars, _legend
 
 
 def test_hydra_picture_marks_the_truth_visibly_and_says_what_each_marker_is():
@@ -36,3 +36,10 @@ def test_cdf_variants_in_the_papers_order():
     got = _cdf_order("hydra", {"triple-bounce", "single-bounce", "baseline", "double-bounce", "my-variant"})
     assert got == ["baseline", "single-bounce", "double-bounce", "triple-bounce", "my-variant"]
     assert _cdf_order("mpl", {"mpl", "sigma-superposition"}) == ["mpl", "sigma-superposition"]
+
+
+def test_colour_bar_label_says_units_and_stretch():
+    tcr = xr.DataArray(np.ones((2, 2)), name="tcr_double_bounce", attrs={"units": "1"})
+    power = xr.DataArray(np.ones((2, 2)), name="power_1", attrs={"units": "V2"})
+    assert _colour_label(tcr) == "linear, gamma-0.4 colours"
+    assert _colour_label(power) == "V2, gamma-0.4 colours"
