@@ -10,8 +10,15 @@ paper's 6 cm grid), start 77 GHz.  The paper records 10 frames of 64 chirps
 and averages them; the defaults here are 2 frames of 8 chirps to keep the
 files small (``--set frames=10 chirps=64`` restores the paper's numbers).
 
+``--set tx=tdm`` records the same scene with the cascade in TDM-MIMO mode
+instead (TX4..TX12 one at a time, legacy frame, ``tx_order`` in the files; the
+beam sweep is ignored): what a cascade usually records, and what Hydra then
+images as the 86-element virtual array (``tx_combine=auto``).
+
 Truth: humans and cylinders are ``target``; a target is ``beyond_fov`` when it
 lies outside the transmit main lobe (first nulls) of every beam of its capture.
+In TDM mode there is no beam: a target is ``beyond_fov`` when it stands behind
+the array plane or an opaque object blocks its leg to the radar.
 Walls and boards are ``reflector``/``clutter``.
 
 Geometry, from the paper's text (the figures are not available as numbers;
@@ -28,7 +35,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from radarflow.ops.fmcw_sim import FmcwChirp, RadarCapture, RadarPose, main_lobe_contains, simulate_radar
+from radarflow.ops.fmcw_sim import FmcwChirp, RadarCapture, RadarPose, main_lobe_contains, simulate_radar, tdm_weights
 from radarflow.ops.scenario_tools import (
     COMMON_OPTIONS,
     chirp_kwargs,
@@ -41,7 +48,16 @@ from radarflow.ops.scenario_tools import (
     rng_for,
 )
 from radarflow.ops.scenarios import SimulatedCapture, SimulatedExperiment, register_scenario
-from radarflow.ops.scene import KIND_DEFAULTS, MATERIALS, PointObject, Polyline, Scene, board, build_arrays
+from radarflow.ops.scene import (
+    KIND_DEFAULTS,
+    MATERIALS,
+    PointObject,
+    Polyline,
+    Scene,
+    board,
+    build_arrays,
+    leg_transmission,
+)
 from radarflow.schemas.conventions import CASCADE_PHASE_STEP_DEG, C, element_table, steering_weights
 from radarflow.schemas.scene import EXTENDED_KINDS, SceneObject, SceneSpec
 
@@ -52,7 +68,9 @@ BF_TX = tuple(range(3, 12))
 RADAR = RadarPose(MODEL, 0.0, 0.0, 90.0)
 HYDRA_FACET_M = 0.05
 OPTIONS = dict(COMMON_OPTIONS, chirps="chirps (loops) per beam and frame; default 8", facet_m="facet length (m); default 0.05",
-               breathing_mm="peak-to-peak chest motion of every human (mm, 0.15-0.5 Hz, own phase); default 0 (static)")
+               breathing_mm="peak-to-peak chest motion of every human (mm, 0.15-0.5 Hz, own phase); default 0 (static)",
+               tx="beams (default: TX beamforming over the scenario's sweep) | tdm (TDM MIMO: TX4..TX12 one at a time, "
+                  "the sweep ignored)")
 
 
 def beam_weights(beams_deg: list[float], chirp: FmcwChirp = HYDRA_CHIRP) -> np.ndarray:
@@ -73,6 +91,7 @@ def _common(overrides: dict[str, str]) -> dict:
         "max_order": opt_int(overrides, "max_order", 3, lo=1, hi=3),
         "facet_m": opt_float(overrides, "facet_m", HYDRA_FACET_M, lo=0.005, hi=1.0),
         "breathing_mm": opt_float(overrides, "breathing_mm", 0.0, lo=0.0, hi=50.0),
+        "tx": opt_choice(overrides, "tx", "beams", ("beams", "tdm")),
     }
 
 
@@ -95,32 +114,46 @@ def breathing(scene: Scene, sa_obj: np.ndarray, sa_is_facet: np.ndarray, n_frame
 def cascade_capture(scene: Scene, beams_deg: list[float], trial: str, *, seed: int, opts: dict,
                     experiment: str, background: bool = False, reuse: RadarCapture | None = None
                     ) -> tuple[SimulatedCapture, dict, RadarCapture]:
-    """Simulate one beam-swept cascade capture of ``scene``; returns the capture, its manifest entry and the
-    simulator's :class:`~radarflow.ops.fmcw_sim.RadarCapture` (``reuse``: see :func:`simulate_radar`)."""
+    """Simulate one cascade capture of ``scene``, beam-swept over ``beams_deg`` (or TDM MIMO with
+    ``opts["tx"] == "tdm"``); returns the capture, its manifest entry and the simulator's
+    :class:`~radarflow.ops.fmcw_sim.RadarCapture` (``reuse``: see :func:`simulate_radar`)."""
+    tdm = opts.get("tx", "beams") == "tdm"
     sa = build_arrays(Scene(scene.objects, opts["facet_m"]), seed=seed)
     motion = breathing(scene, sa.obj, sa.is_facet, opts["frames"], HYDRA_CHIRP.frame_period_s,
                        opts.get("breathing_mm", 0.0) * 1e-3, seed, experiment, trial)
-    cap = simulate_radar(sa, RADAR, HYDRA_CHIRP, beam_weights(beams_deg), n_frames=opts["frames"],
+    weights = tdm_weights(12, list(BF_TX)) if tdm else beam_weights(beams_deg)
+    cap = simulate_radar(sa, RADAR, HYDRA_CHIRP, weights, n_frames=opts["frames"],
                          n_chirps=opts["chirps"], rng=rng_for(seed, experiment, trial), snr_db=opts["snr_db"],
                          max_order=opts["max_order"], reuse=reuse, motion=motion)
     path = f"raw/{trial}"
-    sim = SimulatedCapture(
-        format="ti-cascade", path=path, arrays={"iq": cap.iq},
-        writer_kwargs={"chirp": chirp_kwargs(HYDRA_CHIRP), "mode": "beamforming", "beam_azimuth_deg": list(beams_deg)},
-    )
+    mode = {"mode": "tdm", "tx_order": list(BF_TX)} if tdm else {"mode": "beamforming", "beam_azimuth_deg": list(beams_deg)}
+    sim = SimulatedCapture(format="ti-cascade", path=path, arrays={"iq": cap.iq},
+                           writer_kwargs={"chirp": chirp_kwargs(HYDRA_CHIRP), **mode})
     entry = {"radar": "cascade", "pose": 0, "orientation_deg": 0.0, "trial": trial, "format": "ti-cascade",
-             "path": path, "options": {"beam_azimuth_deg": [float(b) for b in beams_deg]}}
+             "path": path, "options": {} if tdm else {"beam_azimuth_deg": [float(b) for b in beams_deg]}}
     if background:
         entry["background"] = True
     return sim, entry, cap
 
 
-def _beyond(scene: Scene, beams: list[float]) -> dict[str, bool]:
-    out = {}
-    for o in scene.objects:
-        if isinstance(o, PointObject) and o.role == "target":
-            out[o.id] = not bool(main_lobe_contains(RADAR, beams, np.array([[o.x, o.y]]), HYDRA_CHIRP)[0])
-    return out
+def _beyond(scene: Scene, beams: list[float], tx: str = "beams") -> dict[str, bool]:
+    """``beyond_fov`` per target: outside the TX main lobe of every beam; in TDM mode (no beam, every
+    element lights the whole half-plane in front) behind the array plane or with its direct leg to the
+    radar blocked (one-way transmission below 0.5, so a thin dielectric wall does not block)."""
+    targets = [o for o in scene.objects if isinstance(o, PointObject) and o.role == "target"]
+    if not targets:
+        return {}
+    xy = np.array([[o.x, o.y] for o in targets])
+    if tx != "tdm":
+        return {o.id: not bool(inside) for o, inside in zip(targets, main_lobe_contains(RADAR, beams, xy, HYDRA_CHIRP))}
+    sa = build_arrays(scene)
+    own = np.full(len(xy), -1)  # each target's own circle (if it is one) never blocks its own leg
+    if len(sa.circ_c):
+        d = np.linalg.norm(sa.circ_c[None] - xy[:, None], axis=-1)
+        own = np.where(d.min(axis=1) < 1e-6, d.argmin(axis=1), -1)
+    amp, _ = leg_transmission(sa, np.repeat([[RADAR.x, RADAR.y]], len(xy), axis=0), xy, skip_circ_b=own)
+    behind = np.abs(RADAR.azimuth_deg(xy)) >= 90
+    return {o.id: bool(b or a < 0.5) for o, b, a in zip(targets, behind, amp)}
 
 
 def _experiment(name: str, description: str, entries: list[dict], truth: list[dict], caps: list[SimulatedCapture]
@@ -152,7 +185,7 @@ def _run_trials(name: str, description: str, trials: list[tuple[str, Scene, bool
         caps.append(sim)
         entries.append(entry)
         if not bg:
-            truth.append({"trial": trial, "objects": scene.truth(_beyond(scene, beams))})
+            truth.append({"trial": trial, "objects": scene.truth(_beyond(scene, beams, opts.get("tx", "beams")))})
     return _experiment(name, description, entries, truth, caps)
 
 

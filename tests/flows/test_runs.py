@@ -253,3 +253,22 @@ def test_hydra_on_a_tdm_mimo_dca1000_capture_fast_equals_exact(tmp_path, store_r
         f, e = maps["fast"][f"power_{order}"].values, maps["exact"][f"power_{order}"].values
         assert np.isfinite(e).sum() > 100, order
         assert np.nanmax(np.abs(f - e)) <= 2e-3 * np.nanmax(e), order  # power: twice the 1e-3 amplitude agreement
+
+
+def test_hydra_on_a_cascade_tdm_mimo_capture_finds_c3_behind_the_radar(tmp_path, store_root):
+    """Fig. 11 recorded with the cascade in TDM-MIMO mode (``--set tx=tdm``: TX4..TX12 in turn, written as real
+    cascade files): the nine configurations are imaged coherently as the 86-element virtual array, and the
+    cylinder C3 behind the radar, which no single-bounce path reaches, is found by triple bounce."""
+    from radarflow.flows.simulate import simulate
+
+    path = simulate("hydra-fig11", tmp_path / "raw", seed=0, overrides={"tx": "tdm", "frames": "1", "chirps": "2"})
+    s = Store(store_root)
+    s.ingest(path)
+    assert s.open("hydra-fig11").sizes["tx_config"] == 9  # one configuration per TX, no beams
+    (unit,) = plan_units(s, "hydra", "hydra-fig11")
+    run_unit(store_root, "hydra", unit, {}, "tdm")
+    _, rows = rs.query(Location.parse(store_root), "SELECT variant, value FROM metrics WHERE metric = 'localization_error' "
+                                                   "AND target_id = 'c3' AND variant <> 'baseline'")
+    err = dict(rows)
+    assert err["single-bounce"] > 1.0 and err["double-bounce"] > 1.0  # behind the radar: no direct leg
+    assert err["triple-bounce"] < 0.3

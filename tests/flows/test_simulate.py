@@ -260,3 +260,21 @@ def test_fig12_background_option_adds_the_empty_scene_as_background_trial():
     assert bg.shape == first.shape and not np.allclose(bg, first)  # the human's echo is what differs
     with pytest.raises(ValueError, match="--set background='yes': valid values are true, false"):
         fn(0, dict(HYDRA_SMALL, grid_step_m="5", background="yes"))
+
+
+def test_tdm_option_writes_cascade_mimo_files_and_marks_beyond_fov_by_line_of_sight(tmp_path):
+    """``--set tx=tdm``: the cascade fires TX4..TX12 one at a time (the reader gives one TX per configuration,
+    no beams), and with no beam a target is beyond the FoV only when it stands behind the array plane or an
+    opaque object blocks its leg to the radar."""
+    text = (Path(__file__).parents[2] / "docs" / "scenes" / "around-corner.yaml").read_text()
+    (tmp_path / "s.yaml").write_text(text)
+    path = simulate("hydra-scene", tmp_path / "out", overrides={**HYDRA_SMALL, "tx": "tdm", "scene": str(tmp_path / "s.yaml")})
+    m, parts = _read_all(path)
+    assert all(c.options == {} for c in m.captures)
+    part, iq = parts[("beside", "cascade")]
+    assert np.allclose(part.tx_weights, np.eye(12)[3:])  # TX4..TX12 in turn, unit weights
+    assert iq.shape[:2] == (9, 1) and np.abs(iq).max() > 0  # (tx_config, frame, ...)
+    beyond = {t.trial: next(o for o in t.objects if o.id == "human").beyond_fov for t in m.truth}
+    assert beyond == {"beside": False, "corner": True, "behind": True}  # drywall without thickness is opaque
+    with pytest.raises(ValueError, match="--set tx='mimo': valid values are beams, tdm"):
+        load_all()["hydra-fig11"].fn(0, dict(HYDRA_SMALL, tx="mimo"))
