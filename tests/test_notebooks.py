@@ -21,10 +21,12 @@ def test_notebook_executes(name, tmp_path, monkeypatch):
     store = str(tmp_path / "store")
     Store(store).ingest(write_native_experiment(tmp_path / "raw", spec_uwb(n_pose=3, n_slow=80, n_bins=40), "nb-exp"))
     for unit in plan_units(Store(store), "mpl", "nb-exp"):
-        run_unit(store, "mpl", unit, {}, "nbtest")
+        for params in ({}, {"explain": "none"}):  # a two-setting sweep for the parameter comparison
+            run_unit(store, "mpl", unit, params, "nbtest")
     monkeypatch.setenv("RADARFLOW_STORE", store)
     nb = nbformat.read(ROOT / "notebooks" / name, as_version=4)
     NotebookClient(nb, timeout=300, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}).execute()
     outputs = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])]
     assert not [o for o in outputs if o.get("output_type") == "error"]
     assert any("mpl" in str(o.get("data", {}).get("text/plain", "")) for o in outputs)
+    assert any("parameters that vary within a sweep: explain" in o.get("text", "") for o in outputs)
