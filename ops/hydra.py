@@ -229,6 +229,7 @@ Interpretations and additions, written down (the figures quoted were measured be
 from __future__ import annotations
 
 import functools
+import json
 import math
 from dataclasses import dataclass
 from typing import Literal
@@ -317,6 +318,9 @@ class HydraParams(pydantic.BaseModel, extra="forbid"):
                             "exactly one transmitter (TDM), beams otherwise")
     method: Literal["fast", "exact"] = "fast"
     upsample: int = pydantic.Field(8, ge=2, le=64)
+    beam_maps: bool = pydantic.Field(
+        False, description="also write each beam's power maps (power_<stage>_beam: beam, range, azimuth), so that "
+                           "a stored map can be checked beam by beam against the anchors attr")
 
     @pydantic.model_validator(mode="after")
     def _ranges(self) -> HydraParams:
@@ -655,7 +659,7 @@ def _illuminated(beam: _Beam, anchors: list[_Det], tx_pos: np.ndarray, min_gain_
 # ----------------------------------------------------------------------------- the stages
 
 
-def _stage_single(ys, beams, elements, grid, cols, params):
+def _stage_single(ys, beams, elements, grid, cols, params, record: dict):
     xy = grid.xy()[:, cols]
     valid = np.ones(xy.shape[:-1], bool)
     tcrs, dets = [], []
@@ -670,13 +674,14 @@ def _stage_single(ys, beams, elements, grid, cols, params):
     zero = np.zeros((1, 2))
     valids = {c: valid & _in_passband(xy, zero, zero, c, params.max_beat_fraction) for c in {b.chirp for b in beams}}
     maps = [(p, valids[b.chirp]) for p, b in zip(powers, beams)]
-    for power, (tcr, d) in zip(powers, _detect(maps, params, params.fov_deg >= 180, grid, cols)):
+    for b, power, (tcr, d) in zip(beams, powers, _detect(maps, params, params.fov_deg >= 180, grid, cols)):
         tcrs.append((tcr, power))
+        record.setdefault(b.configs, {})["single-bounce"] = power
         dets += _ghost_zero(d, params.ghost_azimuth_tol_deg)
     return tcrs, dets
 
 
-def _stage_double(ym, beams, elements, grid, cols, params, s1, q1):
+def _stage_double(ym, beams, elements, grid, cols, params, s1, q1, record: dict):
     xy = grid.xy()[:, cols]
     az = grid.azimuth_deg[cols]
     tcrs, dets, done = [], [], []
@@ -709,9 +714,11 @@ def _stage_double(ym, beams, elements, grid, cols, params, s1, q1):
                                method=params.method, upsample=params.upsample)
             power[valid] = mag**2
         done.append((b, power, valid, anchors))
+        record.setdefault(b.configs, {})["double"] = [a.xy.tolist() for a in anchors]
     found = _detect([(np.nan_to_num(p), v) for _, p, v, _ in done], params, params.fov_deg >= 180, grid, cols)
     for (b, power, _, anchors), (tcr, d) in zip(done, found):
         tcrs.append((tcr, power))
+        record[b.configs]["double-bounce"] = power
         if params.rx_sidelobe_factor > 0:
             d = _rx_sidelobe_filter(d, elements.rx_pos, b.wavelength_m, params.rx_sidelobe_factor)
         if params.leakage_factor > 0 and d:
@@ -868,7 +875,7 @@ def known_paths_model(y: np.ndarray, weights: np.ndarray, basis: np.ndarray, tap
     return (alpha @ a).reshape(np.shape(y))
 
 
-def _stage_triple(ym, beams, elements, grid, params, s1, s2, q1):
+def _stage_triple(ym, beams, elements, grid, params, s1, s2, q1, record: dict):
     xy = grid.xy()
     cols = np.ones(len(grid.azimuth_deg), bool)
     rx_side = s2 + s1 if params.triple_rx_anchors == "s1+s2" else s2
@@ -895,10 +902,12 @@ def _stage_triple(ym, beams, elements, grid, params, s1, s2, q1):
                                method=params.method, upsample=params.upsample)
             power[valid] = mag**2
         done.append((b, power, valid, pairs))
+        record.setdefault(b.configs, {})["triple"] = [[p.tolist(), q.tolist()] for p, q in pairs]
     found = _detect([(np.nan_to_num(p), v) for _, p, v, _ in done], params, True, grid, cols)
     basis: dict = {}  # per chirp: the known paths' per-element model, shared by the beams
     for (b, power, _, pairs), (tcr, d) in zip(done, found):
         tcrs.append((tcr, power))
+        record[b.configs]["triple-bounce"] = power
         if params.triple_leakage_factor > 0 and d:
             if b.chirp not in basis:
                 basis[b.chirp] = known_paths_basis(q1(), np.array([x.xy for x in s2]).reshape(-1, 2), elements,
@@ -975,7 +984,8 @@ def hydra_localize(cell: xr.Dataset, params: HydraParams, *, background: xr.Data
     grid, fov_cols = _grid(params)
     shape = grid.shape
 
-    tcr1, d1 = _stage_single(ys, beams, elements, grid, fov_cols, params)
+    used: dict[tuple, dict] = {}  # per beam: its power maps and the anchors (pairs) eqs. 9 and 10 averaged over
+    tcr1, d1 = _stage_single(ys, beams, elements, grid, fov_cols, params, used)
     baseline = _merge(d1, params.merge_radius_m, None, params.single_merge_by)
     s1 = _merge(d1, params.merge_radius_m, params.cap, params.single_merge_by)
     maps = {"single-bounce": _combine(tcr1, shape, fov_cols)}
@@ -984,11 +994,11 @@ def hydra_localize(cell: xr.Dataset, params: HydraParams, *, background: xr.Data
     # S1 refined off the grid, computed on first use and shared by the two stages' leakage tests
     q1 = functools.cache(lambda: _refined_s1(ym, beams, elements, s1, params))
     if params.max_order >= 2 and s1:
-        tcr2, d2 = _stage_double(ym, beams, elements, grid, fov_cols, params, s1, q1)
+        tcr2, d2 = _stage_double(ym, beams, elements, grid, fov_cols, params, s1, q1, used)
         s2 = _merge(d2, params.merge_radius_m, params.cap)
         maps["double-bounce"] = _combine(tcr2, shape, fov_cols)
     if params.max_order >= 3 and s1 and (s2 or params.triple_rx_anchors == "s1+s2"):
-        tcr3, d3 = _stage_triple(ym, beams, elements, grid, params, s1, s2, q1)
+        tcr3, d3 = _stage_triple(ym, beams, elements, grid, params, s1, s2, q1, used)
         s3 = _merge(d3, params.merge_radius_m, params.cap)
         maps["triple-bounce"] = _combine(tcr3, shape, np.ones(shape[1], bool))
     for name in list(VARIANTS)[: params.max_order]:
@@ -1008,12 +1018,31 @@ def hydra_localize(cell: xr.Dataset, params: HydraParams, *, background: xr.Data
     dets += [to_det(d, "triple-bounce", 3) for d in s3]
     dets += [to_det(d, BASELINE, 1) for d in baseline]
     ds = _maps_dataset(maps, grid, unit, pose_xy, yaw, params)
+    ds.attrs["anchors"] = json.dumps([{"tx_configs": list(b.configs), "double_bounce": used.get(b.configs, {}).get("double", []),
+                                       "triple_bounce": used.get(b.configs, {}).get("triple", [])} for b in beams])
+    if params.beam_maps:
+        ds = ds.assign(_beam_maps(used, beams, list(maps)[: params.max_order], shape, fov_cols))
     extra = {"local": {"S1": [d.xy.tolist() for d in s1], "S2": [d.xy.tolist() for d in s2],
                        "S2_reported": [d.xy.tolist() for d in s2 if d.reported],
                        "S3": [d.xy.tolist() for d in s3]},
              "beams": [b.config if len(b.configs) == 1 else list(b.configs) for b in beams],
              "mainlobe_deg": [b.mainlobe_deg for b in beams]}
     return AlgorithmResult(dets, ds, extra)
+
+
+def _beam_maps(used: dict, beams: list[_Beam], stages: list[str], shape, fov_cols) -> dict:
+    """``power_<stage>_beam`` (beam, range, azimuth): each beam's own power map, NaN where its stage left a
+    cell out or the beam had no anchors (``beam_maps=True``); the ``power_<stage>`` maps are their maximum."""
+    out = {}
+    for name in stages:
+        cube = np.full((len(beams), *shape), np.nan, np.float32)
+        cols = np.ones(shape[1], bool) if name == "triple-bounce" else fov_cols
+        for k, b in enumerate(beams):
+            if name in used.get(b.configs, {}):
+                cube[k][:, cols] = used[b.configs][name]
+        out[f"power_{name.replace('-', '_')}_beam"] = (("beam", "range", "azimuth"), cube, {
+            "units": "1", "long_name": f"{name} matched-filter power of each beam (beam k: entry k of the anchors attr)"})
+    return out
 
 
 def _maps_dataset(maps, grid: PolarGrid, unit: str, pose_xy, yaw: float, params: HydraParams) -> xr.Dataset:
@@ -1037,7 +1066,11 @@ def _maps_dataset(maps, grid: PolarGrid, unit: str, pose_xy, yaw: float, params:
                "cfar_scale": params.cfar_scale, "method": params.method, "window": params.window,
                # so that a map read back from the store says which sum it holds
                "matched_filter": "(1/W) sum_n taps_n y_n conj(model_n(L)), SPEC section 1, taps = the fast-time "
-                                 "window (all 1 for window=none: the plain SPEC sum)"},
+                                 "window (all 1 for window=none: the plain SPEC sum)",
+               "anchors_doc": "anchors (JSON), per beam (its tx_configs, summed coherently when several): the S1 "
+                              "points p of eq. 9 (double_bounce) and the pairs (p, p') of eq. 10 (triple_bounce) "
+                              "that the beam's map averages over, radar-local metres (SPEC section 1); each power "
+                              "map is the maximum over the beams"},
     )
 
 

@@ -272,3 +272,59 @@ def test_hydra_on_a_cascade_tdm_mimo_capture_finds_c3_behind_the_radar(tmp_path,
     err = dict(rows)
     assert err["single-bounce"] > 1.0 and err["double-bounce"] > 1.0  # behind the radar: no direct leg
     assert err["triple-bounce"] < 0.3
+
+
+def test_stored_exact_maps_equal_an_independent_spec_sum_at_the_recorded_anchors(tmp_path, store_root):
+    """A beam sweep, where each beam averages over its own anchors: the product's ``anchors`` attr records, per
+    beam, the S1 points of eq. 9 and the pairs of eq. 10; with ``beam_maps=true`` each beam's power maps
+    (``method=exact``, ``window=none``) equal SPEC section 1's direct sums at those anchors, evaluated here
+    from scratch (own path lengths and IF model), and the ``power_*`` maps are their maximum (the
+    single-beam case from the Parquet detections is the test above)."""
+    import numpy as np
+
+    from radarflow.flows.simulate import simulate
+
+    path = simulate("hydra-fig17", tmp_path / "raw", seed=1, overrides={"reflectors": "2", "positions": "1",
+                                                                        "beam_step_deg": "40", "chirps": "2"})
+    s = Store(store_root)
+    s.ingest(path)
+    (unit,) = plan_units(s, "hydra", "hydra-fig17")
+    params = {"method": "exact", "window": "none", "range_step_m": 0.12, "azimuth_step_deg": 3.0, "beam_maps": True}
+    res = run_unit(store_root, "hydra", unit, params, "check")
+    prod = s.open_product("hydra-fig17", "hydra", res["run_keys"]["triple-bounce"]).load()
+    cell = s.open("hydra-fig17", dask=False).sel(radar="cascade", pose=0, orientation=0.0, trial=unit.trial).load()
+
+    iq = cell["iq"].where(cell["frame_valid"]).mean(("frame", "chirp")).transpose("tx_config", "rx", "sample").values
+    w_all = cell["tx_weights"].transpose("tx_config", "tx").values
+    tx, rx = cell["tx_pos"].transpose("tx", "xy").values, cell["rx_pos"].transpose("rx", "xy").values
+    f0s, slope, fs = cell["start_freq_hz"].values, float(cell["slope_hz_per_s"]), float(cell["sample_rate_hz"])
+    t_n = float(cell["adc_start_s"]) + np.arange(iq.shape[-1]) / fs
+
+    def sigma(c, legs_tx, legs_rx):  # (1/W) sum_r sum_n y conj(sum_t w_t model_n(L_tr)), SPEC section 1
+        tau = (legs_tx[:, None] + legs_rx[None, :])[..., None] / 299_792_458.0
+        model = np.exp(2j * np.pi * ((f0s[c] + slope * t_n) * tau - slope * tau**2 / 2))
+        return np.sum(iq[c] * np.conj(np.einsum("t,trn->rn", w_all[c], model))) / len(t_n)
+
+    def dist(a, b):
+        return np.linalg.norm(np.asarray(a, float) - np.asarray(b, float), axis=-1)
+
+    beams = json.loads(prod.attrs["anchors"])
+    assert len(beams) == 3 and len({json.dumps(b["double_bounce"]) for b in beams}) > 1  # anchors differ by beam
+    r, az = prod["range_m"].values, np.deg2rad(prod["azimuth_deg"].values)
+    for order in ("single_bounce", "double_bounce", "triple_bounce"):
+        cube, stored = prod[f"power_{order}_beam"].values, prod[f"power_{order}"].values
+        assert np.array_equal(np.fmax.reduce(cube, axis=0), stored, equal_nan=True)  # the map: the beams' maximum
+        for k, b in enumerate(beams):
+            (c,) = b["tx_configs"]  # a beamformed capture: one configuration per beam
+            ii, jj = np.nonzero(np.isfinite(cube[k]))
+            assert (len(ii) > 0) == (order == "single_bounce" or bool(b[order])), (order, k)
+            for i, j in list(zip(ii, jj))[:: max(1, len(ii) // 8)][:8]:
+                p = r[i] * np.array([np.cos(az[j]), np.sin(az[j])])
+                if order == "single_bounce":
+                    want = abs(sigma(c, dist(tx, p), dist(rx, p))) ** 2
+                elif order == "double_bounce":
+                    want = np.mean([abs(sigma(c, dist(tx, a) + dist(a, p), dist(rx, p))) for a in b[order]]) ** 2
+                else:
+                    want = np.mean([abs(sigma(c, dist(tx, a) + dist(a, p), dist(p, q) + dist(rx, q)))
+                                    for a, q in b[order]]) ** 2
+                assert cube[k, i, j] == pytest.approx(want, rel=1e-5), (order, k, i, j)
