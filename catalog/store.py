@@ -470,8 +470,12 @@ class Store:
 
     def open_product(self, name: str, algorithm: str, run_key: str) -> xr.Dataset:
         path = ("experiments", name, "products", algorithm, run_key)
-        if not self.loc.exists(*path):
-            raise StoreError(f"experiment {name!r} has no product {algorithm}/{run_key}; run the algorithm first")
+        if not self.loc.exists(*path, "zarr.json"):  # a product is a zarr group (the parent's zarr.json is not)
+            have = sorted(k for k in self.loc.listdir(*path[:-1]) if k != "zarr.json") \
+                if self.loc.exists(*path[:-1]) else []
+            known = f"; its {algorithm} run keys: {', '.join(have[:8])}{' ...' if len(have) > 8 else ''}" if have else \
+                "; run the algorithm first"
+            raise StoreError(f"experiment {name!r} has no product {algorithm}/{run_key}{known}")
         return xr.open_zarr(self.loc.zarr_store(*path, read_only=True), consolidated=False, zarr_format=3)
 
 

@@ -285,3 +285,14 @@ def test_native_with_unstored_chunks_still_imports(tmp_path, store_root):
     got = open_experiment("sparse-native", store=store_root)
     np.testing.assert_array_equal(got.iq.values[0, 0, 0, 0, :32], iq[0, 0, 0, 0, :32])
     np.testing.assert_array_equal(got.iq.values[0, 1, 0, 0], iq[0, 1, 0, 0])
+
+
+def test_open_product_names_the_run_keys_it_has(tmp_path, store_root):
+    s = Store(store_root)
+    s.ingest(write_native_experiment(tmp_path / "e", spec_uwb(), "prod-keys"))
+    with pytest.raises(StoreError, match="has no product mpl/0123456789abcdef; run the algorithm first"):
+        s.open_product("prod-keys", "mpl", "0123456789abcdef")
+    s.write_product("prod-keys", "mpl", "a1b2c3d4e5f60718", xr.Dataset({"m": ("x", np.ones(3))}), {})
+    for bad in ("0123456789abcdef", "zarr.json"):  # zarr.json: the algorithm group's own metadata, not a product
+        with pytest.raises(StoreError, match=f"has no product mpl/{bad}; its mpl run keys: a1b2c3d4e5f60718$"):
+            s.open_product("prod-keys", "mpl", bad)
