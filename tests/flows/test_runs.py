@@ -281,6 +281,7 @@ def test_stored_exact_maps_equal_an_independent_spec_sum_at_the_recorded_anchors
     from scratch (own path lengths and IF model), and the ``power_*`` maps are their maximum (the
     single-beam case from the Parquet detections is the test above)."""
     import numpy as np
+    from helpers_native import dist, spec_if  # tests/catalog, on the path (conftest): SPEC's model written out
 
     from radarflow.flows.simulate import simulate
 
@@ -301,15 +302,11 @@ def test_stored_exact_maps_equal_an_independent_spec_sum_at_the_recorded_anchors
     t_n = float(cell["adc_start_s"]) + np.arange(iq.shape[-1]) / fs
 
     def sigma(c, legs_tx, legs_rx):  # (1/W) sum_r sum_n y conj(sum_t w_t model_n(L_tr)), SPEC section 1
-        tau = (legs_tx[:, None] + legs_rx[None, :])[..., None] / 299_792_458.0
-        model = np.exp(2j * np.pi * ((f0s[c] + slope * t_n) * tau - slope * tau**2 / 2))
-        return np.sum(iq[c] * np.conj(np.einsum("t,trn->rn", w_all[c], model))) / len(t_n)
+        return np.sum(iq[c] * spec_if(legs_tx, legs_rx, w_all[c], f0s[c], slope, t_n).conj()) / len(t_n)
 
-    def dist(a, b):
-        return np.linalg.norm(np.asarray(a, float) - np.asarray(b, float), axis=-1)
-
-    beams = json.loads(prod.attrs["anchors"])
-    assert len(beams) == 3 and len({json.dumps(b["double_bounce"]) for b in beams}) > 1  # anchors differ by beam
+    beams = [{k: np.asarray(v, float) if k != "tx_configs" else v for k, v in b.items()}
+             for b in json.loads(prod.attrs["anchors"])]
+    assert len(beams) == 3 and len({b["double_bounce"].tobytes() for b in beams}) > 1  # anchors differ by beam
     r, az = prod["range_m"].values, np.deg2rad(prod["azimuth_deg"].values)
     for order in ("single_bounce", "double_bounce", "triple_bounce"):
         cube, stored = prod[f"power_{order}_beam"].values, prod[f"power_{order}"].values
@@ -317,7 +314,7 @@ def test_stored_exact_maps_equal_an_independent_spec_sum_at_the_recorded_anchors
         for k, b in enumerate(beams):
             (c,) = b["tx_configs"]  # a beamformed capture: one configuration per beam
             ii, jj = np.nonzero(np.isfinite(cube[k]))
-            assert (len(ii) > 0) == (order == "single_bounce" or bool(b[order])), (order, k)
+            assert (len(ii) > 0) == (order == "single_bounce" or len(b[order]) > 0), (order, k)
             for i, j in list(zip(ii, jj))[:: max(1, len(ii) // 8)][:8]:
                 p = r[i] * np.array([np.cos(az[j]), np.sin(az[j])])
                 if order == "single_bounce":
