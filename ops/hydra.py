@@ -714,7 +714,7 @@ def _stage_double(ym, beams, elements, grid, cols, params, s1, q1, record: dict)
                                method=params.method, upsample=params.upsample)
             power[valid] = mag**2
         done.append((b, power, valid, anchors))
-        record.setdefault(b.configs, {})["double"] = [a.xy.tolist() for a in anchors]
+        record.setdefault(b.configs, {}).setdefault("anchors", {})["double_bounce"] = [a.xy.tolist() for a in anchors]
     found = _detect([(np.nan_to_num(p), v) for _, p, v, _ in done], params, params.fov_deg >= 180, grid, cols)
     for (b, power, _, anchors), (tcr, d) in zip(done, found):
         tcrs.append((tcr, power))
@@ -902,7 +902,8 @@ def _stage_triple(ym, beams, elements, grid, params, s1, s2, q1, record: dict):
                                method=params.method, upsample=params.upsample)
             power[valid] = mag**2
         done.append((b, power, valid, pairs))
-        record.setdefault(b.configs, {})["triple"] = [[p.tolist(), q.tolist()] for p, q in pairs]
+        record.setdefault(b.configs, {}).setdefault("anchors", {})["triple_bounce"] = [[p.tolist(), q.tolist()]
+                                                                                      for p, q in pairs]
     found = _detect([(np.nan_to_num(p), v) for _, p, v, _ in done], params, True, grid, cols)
     basis: dict = {}  # per chirp: the known paths' per-element model, shared by the beams
     for (b, power, _, pairs), (tcr, d) in zip(done, found):
@@ -1018,8 +1019,9 @@ def hydra_localize(cell: xr.Dataset, params: HydraParams, *, background: xr.Data
     dets += [to_det(d, "triple-bounce", 3) for d in s3]
     dets += [to_det(d, BASELINE, 1) for d in baseline]
     ds = _maps_dataset(maps, grid, unit, pose_xy, yaw, params)
-    ds.attrs["anchors"] = json.dumps([{"tx_configs": list(b.configs), "double_bounce": used.get(b.configs, {}).get("double", []),
-                                       "triple_bounce": used.get(b.configs, {}).get("triple", [])} for b in beams])
+    anchors = [used.get(b.configs, {}).get("anchors", {}) for b in beams]
+    ds.attrs["anchors"] = json.dumps([{"tx_configs": list(b.configs), "double_bounce": a.get("double_bounce", []),
+                                       "triple_bounce": a.get("triple_bounce", [])} for b, a in zip(beams, anchors)])
     if params.beam_maps:
         ds = ds.assign(_beam_maps(used, beams, list(maps)[: params.max_order], shape, fov_cols))
     extra = {"local": {"S1": [d.xy.tolist() for d in s1], "S2": [d.xy.tolist() for d in s2],
