@@ -1023,7 +1023,7 @@ def hydra_localize(cell: xr.Dataset, params: HydraParams, *, background: xr.Data
     ds.attrs["anchors"] = json.dumps([{"tx_configs": list(b.configs), "double_bounce": a.get("double_bounce", []),
                                        "triple_bounce": a.get("triple_bounce", [])} for b, a in zip(beams, anchors)])
     if params.beam_maps:
-        ds = ds.assign(_beam_maps(used, beams, list(maps)[: params.max_order], shape, fov_cols))
+        ds = ds.assign(_beam_maps(used, beams, list(VARIANTS)[: params.max_order], shape, fov_cols))
     extra = {"local": {"S1": [d.xy.tolist() for d in s1], "S2": [d.xy.tolist() for d in s2],
                        "S2_reported": [d.xy.tolist() for d in s2 if d.reported],
                        "S3": [d.xy.tolist() for d in s3]},
