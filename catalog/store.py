@@ -163,7 +163,8 @@ class Store:
     def has(self, name: str) -> bool:
         return self.loc.exists("ledger", name, "layout.json")
 
-    def _require(self, name: str) -> None:
+    def require(self, name: str) -> None:
+        """Raise a StoreError naming the experiments the store has unless ``name`` is one."""
         if not self.has(name):
             known = ", ".join(self.experiments()) or "none"
             raise StoreError(f"no experiment {name!r} in store {self.loc.url!r}; experiments: {known}")
@@ -183,7 +184,7 @@ class Store:
         saves the 50-100 ms an open costs here; array data is always read from
         disk when used.
         """
-        self._require(name)
+        self.require(name)
         token = self._state_token(name)
         key = (self.loc.url, name, bool(dask), token)
         if token is not None:
@@ -262,7 +263,7 @@ class Store:
         }
 
     def delete(self, name: str) -> None:
-        self._require(name)
+        self.require(name)
         with self._lock(name):
             self.loc.remove("ledger", name, "layout.json")  # unlist first: a crash leaves nothing listed
             self.loc.remove("experiments", name)
@@ -446,7 +447,7 @@ class Store:
 
     def write_product(self, name: str, algorithm: str, run_key: str, maps: xr.Dataset, provenance: dict) -> str:
         """Write derived maps under ``products/<algorithm>/<run_key>`` (replacing an earlier copy)."""
-        self._require(name)
+        self.require(name)
         ds = maps.copy()
         ds.attrs.update({k: (json.dumps(v) if isinstance(v, (dict, list)) else v) for k, v in provenance.items()})
         path = ("experiments", name, "products", algorithm, run_key)

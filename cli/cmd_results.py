@@ -8,11 +8,17 @@ import typer
 
 from radarflow.cli.common import DebugOpt, JsonOpt, StoreOpt, emit, handle_errors, store_root
 
+# Statistics over the finite values; `undefined` counts the NaN rows (e.g. precision of a run
+# with no scored detection, 0 / 0), which are listed rather than silently dropped.
 SUMMARY_SQL = """
-SELECT experiment, algorithm, variant, metric, unit, count(*) AS n,
-       median(value) AS median, quantile_cont(value, 0.9) AS p90, avg(value) AS mean
+SELECT experiment, algorithm, variant, metric, unit,
+       count(*) FILTER (WHERE isfinite(value)) AS n,
+       count(*) FILTER (WHERE value IS NULL OR NOT isfinite(value)) AS undefined,
+       median(value) FILTER (WHERE isfinite(value)) AS median,
+       quantile_cont(value, 0.9) FILTER (WHERE isfinite(value)) AS p90,
+       avg(value) FILTER (WHERE isfinite(value)) AS mean
 FROM metrics
-WHERE isfinite(value) {where}
+WHERE true {where}
 GROUP BY ALL ORDER BY experiment, algorithm, metric, variant
 """
 
@@ -63,6 +69,9 @@ def register(app: typer.Typer) -> None:
         debug: DebugOpt = False,
     ) -> None:
         """Median / 90th percentile / mean of every metric per experiment, algorithm and variant.
+
+        `n` counts the finite values the statistics use; `undefined` the NaN rows (precision is
+        NaN where a run has no scored detection).
 
         Runs of every code version are pooled unless `--code-version` picks one (a rerun after a code
         change adds rows under new run keys).

@@ -153,8 +153,12 @@ def catalog_delete(
     from radarflow.catalog.store import Store
 
     s = Store(store_root(store))
-    if not yes and not typer.confirm(f"delete experiment {experiment!r} from {s.loc.url}?"):
-        raise typer.Exit(1)
+    s.require(experiment)  # an unknown name fails before asking
+    if not yes:
+        if not sys.stdin.isatty():
+            raise ValueError(f"catalog delete: no terminal to confirm on; pass --yes to delete {experiment!r}")
+        if not typer.confirm(f"delete experiment {experiment!r} from {s.loc.url}?"):
+            raise typer.Exit(1)
     s.delete(experiment)
     emit({"deleted": experiment}, json_out, f"deleted {experiment}")
 

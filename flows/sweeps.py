@@ -136,7 +136,7 @@ def scenario_experiment_name(ref: ExperimentRef, seed: int) -> str:
 def materialize(store: Store, ref: ExperimentRef) -> list[str]:
     """Catalog names for a reference; scenarios are simulated and ingested once (cached by parameters)."""
     if ref.name is not None:
-        store._require(ref.name)
+        store.require(ref.name)
         return [ref.name]
     from radarflow.flows.simulate import simulate
 

@@ -714,7 +714,10 @@ def _stage_double(ym, beams, elements, grid, cols, params, s1, q1, record: dict)
                                method=params.method, upsample=params.upsample)
             power[valid] = mag**2
         done.append((b, power, valid, anchors))
-        record.setdefault(b.configs, {}).setdefault("anchors", {})["double_bounce"] = [a.xy.tolist() for a in anchors]
+        rec = record.setdefault(b.configs, {}).setdefault("anchors", {})
+        rec["double_bounce"] = [a.xy.tolist() for a in anchors]
+        if math.isfinite(lo):  # the azimuths this beam's double-bounce map leaves out (none for a flat pattern)
+            rec["double_bounce_excluded_deg"] = [lo - params.mainlobe_margin_deg, hi + params.mainlobe_margin_deg]
     found = _detect([(np.nan_to_num(p), v) for _, p, v, _ in done], params, params.fov_deg >= 180, grid, cols)
     for (b, power, _, anchors), (tcr, d) in zip(done, found):
         tcrs.append((tcr, power))
@@ -1021,6 +1024,7 @@ def hydra_localize(cell: xr.Dataset, params: HydraParams, *, background: xr.Data
     ds = _maps_dataset(maps, grid, unit, pose_xy, yaw, params)
     anchors = [used.get(b.configs, {}).get("anchors", {}) for b in beams]
     ds.attrs["anchors"] = json.dumps([{"tx_configs": list(b.configs), "double_bounce": a.get("double_bounce", []),
+                                       "double_bounce_excluded_deg": a.get("double_bounce_excluded_deg"),
                                        "triple_bounce": a.get("triple_bounce", [])} for b, a in zip(beams, anchors)])
     if params.beam_maps:
         ds = ds.assign(_beam_maps(used, beams, list(VARIANTS)[: params.max_order], shape, fov_cols))
@@ -1071,8 +1075,9 @@ def _maps_dataset(maps, grid: PolarGrid, unit: str, pose_xy, yaw: float, params:
                                  "window (all 1 for window=none: the plain SPEC sum)",
                "anchors_doc": "anchors (JSON), per beam (its tx_configs, summed coherently when several): the S1 "
                               "points p of eq. 9 (double_bounce) and the pairs (p, p') of eq. 10 (triple_bounce) "
-                              "that the beam's map averages over, radar-local metres (SPEC section 1); each power "
-                              "map is the maximum over the beams"},
+                              "that the beam's map averages over, radar-local metres (SPEC section 1), and the "
+                              "azimuth interval its double-bounce map leaves out (double_bounce_excluded_deg, "
+                              "null when none); each power map is the maximum over the beams"},
     )
 
 

@@ -356,6 +356,7 @@ class CascadeReader:
             raise FormatError(f"capture folder {self.folder.name!r} holds {n_rec} frame(s); nothing is left after skip_first_frame")
         weights = np.zeros((n_txc, 12), np.complex64)
         beams = None
+        beam_note = ""
         if beamforming:
             beams = self.options.get("beam_azimuth_deg")
             if beams is None or not isinstance(beams, (list, tuple)) or len(beams) != n_txc:
@@ -363,6 +364,16 @@ class CascadeReader:
                     f"capture {self.capture.path!r} is a TX-beamforming capture with {n_txc} bursts; give option "
                     f"beam_azimuth_deg with {n_txc} angles (got {beams!r})"
                 )
+            bad = next((b for b in beams if isinstance(b, bool) or not isinstance(b, (int, float))
+                        or not -90.0 <= float(b) <= 90.0), None)
+            if bad is not None:
+                raise FormatError(
+                    f"capture {self.capture.path!r}: option beam_azimuth_deg holds {bad!r}; give angles in degrees "
+                    "within [-90, 90], one per burst"
+                )
+            if len(beams) > 1 and 0 < max(abs(float(b)) for b in beams) <= np.pi / 2:
+                beam_note = (f"capture {self.capture.path!r}: every beam_azimuth_deg is within +-{np.pi / 2:.2f}; "
+                             "the angles are degrees, not radians")
             for c in range(n_txc):
                 weights[c] = cascade_tx_weights(tx_sets[c], float(beams[c]), tabs[0].start_freq_hz[c],
                                                 slope_hz_per_s=prof.slope_hz_per_s, adc_start_s=prof.adc_start_s,
@@ -406,7 +417,7 @@ class CascadeReader:
                 "calibration": str(self.options.get("calibration") or ""),
                 "frame_period_s": fr.period_s,
                 "mmwave_json": mmwave.name,
-            },
+            } | ({"beam_azimuth_warning": beam_note} if beam_note else {}),
         )
         return [part]
 

@@ -173,6 +173,13 @@ def _get(d: Any, key: str, file: Path, where: str, types: tuple = (int, float), 
             return default
         raise FormatError(f"{file.name!r}: missing key {where}.{key}; add it (mmWave Studio writes it)")
     v = d[key]
+    if isinstance(v, str) and int in types and v.lower().startswith("0x"):
+        # mmWave Studio writes some numbers as hex strings ("rxGain_dB": "0x30"), as its
+        # own JsonParser.m reads them back (hex2dec); a malformed one falls through to the error.
+        try:
+            v = int(v, 16)
+        except ValueError:
+            pass
     if types and (not isinstance(v, types) or isinstance(v, bool) and bool not in types):
         names = "/".join(t.__name__ for t in types)
         raise FormatError(f"{file.name!r}: {where}.{key} is {v!r} ({type(v).__name__}); expected {names}")
@@ -191,6 +198,19 @@ def _mask(v: Any, file: Path, where: str) -> int:
         except ValueError:
             pass
     raise FormatError(f"{file.name!r}: {where} is {v!r}; expected a hex mask such as '0xF'")
+
+
+def _rx_gain_db(v: Any, file: Path, where: str) -> float:
+    """``rxGain_dB``: a number, or mmWave Studio's hex string of ``rlProfileCfg_t.rxGain``.
+
+    In the hex form bits 5:0 are the gain in dB and bits 7:6 the RF gain target (TI's
+    mmwave DFP interface guide), so ``"0x30"`` is 48 dB and ``"0x5E"`` 30 dB.
+    """
+    if isinstance(v, str):
+        raise FormatError(f"{file.name!r}: {where}.rxGain_dB is {v!r}; expected a number or a hex string such as '0x30'")
+    if isinstance(v, int) and not isinstance(v, bool) and v > 0x3F:
+        return float(v & 0x3F)
+    return float(v)
 
 
 def _load_json(path: Path) -> dict:
@@ -221,7 +241,7 @@ def _parse_profile(p: dict, file: Path, where: str) -> Profile:
         tx_start_s=float(_get(p, "txStartTime_usec", file, where, num, default=0.0)) * 1e-6,
         n_samples=_get(p, "numAdcSamples", file, where, (int,)),
         sample_rate_hz=float(_get(p, "digOutSampleRate", file, where, num)) * 1e3,
-        rx_gain_db=float(_get(p, "rxGain_dB", file, where, num, default=30.0)),
+        rx_gain_db=_rx_gain_db(_get(p, "rxGain_dB", file, where, num + (str,), default=30.0), file, where),
     )
 
 
@@ -404,7 +424,7 @@ def profile_dict(p: Profile) -> dict:
         "digOutSampleRate": p.sample_rate_hz / 1e3,
         "hpfCornerFreq1": 0,
         "hpfCornerFreq2": 0,
-        "rxGain_dB": p.rx_gain_db,
+        "rxGain_dB": f"0x{int(round(p.rx_gain_db)):X}",  # hex, as mmWave Studio writes it
     }
 
 

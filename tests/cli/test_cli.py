@@ -28,6 +28,12 @@ def test_ingest_list_show_export_delete(tmp_path, store_root):
     assert info["dims"]["range_bin"] == 30 and info["n_captured"] == 4
     r = runner.invoke(app, ["export", "cli-exp", "--out", str(tmp_path / "x.zip"), "--store", store_root])
     assert r.exit_code == 0 and (tmp_path / "x.zip").exists()
+    # No terminal to confirm on (CliRunner's stdin): one line, exit 2, nothing deleted.
+    r = runner.invoke(app, ["catalog", "delete", "cli-exp", "--store", store_root])
+    assert r.exit_code == 2 and r.stderr.strip() == (
+        "radarflow: error: catalog delete: no terminal to confirm on; pass --yes to delete 'cli-exp'")
+    r = runner.invoke(app, ["catalog", "delete", "no-such", "--store", store_root])
+    assert r.exit_code == 2 and "no experiment 'no-such'" in r.stderr and "experiments: cli-exp" in r.stderr
     r = runner.invoke(app, ["catalog", "delete", "cli-exp", "--yes", "--store", store_root])
     assert r.exit_code == 0
     r = runner.invoke(app, ["catalog", "list", "--store", store_root, "--json"])
@@ -122,3 +128,21 @@ def test_simulate_bad_scene_file_exit_2_one_line(tmp_path):
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and "scene.yaml: trials.t000[0].material: 'gold' is not a simulator material" in lines[0]
     assert "Traceback" not in r.output and not (tmp_path / "o").exists()
+
+
+def test_results_summary_counts_undefined_rows_instead_of_dropping_them(tmp_path):
+    from radarflow.catalog import results as rs
+    from radarflow.catalog.storage import Location
+
+    loc = Location.parse(str(tmp_path / "store"))
+    base = {"experiment": "e", "trial": "t0", "algorithm": "hydra", "variant": "single-bounce", "unit": "",
+            "sweep_id": "adhoc", "params_json": "{}", "code_version": "x", "data_version": "d"}
+    for key, prec in (("0" * 16, 0.5), ("1" * 16, float("nan")), ("2" * 16, 1.0)):
+        rows = [dict(base, run_key=key, metric="precision_0p3", value=prec, target_id=None)]
+        rs.write_part(loc, "metrics", rows, sweep_id="adhoc", algorithm="hydra", run_key=key)
+    rows = [dict(base, run_key="3" * 16, variant="double-bounce", metric="precision_0p3", value=float("nan"), target_id=None)]
+    rs.write_part(loc, "metrics", rows, sweep_id="adhoc", algorithm="hydra", run_key="3" * 16)
+    r = runner.invoke(app, ["results", "summary", "--store", str(tmp_path / "store"), "--json"])
+    assert r.exit_code == 0, r.output
+    got = {row["variant"]: (row["n"], row["undefined"], row["median"]) for row in json.loads(r.stdout)}
+    assert got == {"single-bounce": (2, 1, 0.75), "double-bounce": (0, 1, None)}

@@ -325,3 +325,13 @@ def test_stored_exact_maps_equal_an_independent_spec_sum_at_the_recorded_anchors
                     want = np.mean([abs(sigma(c, dist(tx, a) + dist(a, p), dist(p, q) + dist(rx, q)))
                                     for a, q in b[order]]) ** 2
                 assert cube[k, i, j] == pytest.approx(want, rel=1e-5), (order, k, i, j)
+    # the double-bounce maps leave out the recorded azimuth interval (the swept sector, mainlobe_scope=sweep)
+    azd, cube = prod["azimuth_deg"].values, prod["power_double_bounce_beam"].values
+    checked = [k for k, b in enumerate(beams) if len(b["double_bounce"])]
+    assert checked
+    for k in checked:
+        lo, hi = beams[k]["double_bounce_excluded_deg"]
+        inside = (azd >= lo) & (azd <= hi)
+        assert inside.any() and not np.isfinite(cube[k][:, inside]).any(), k
+        edges = [j for j in (np.flatnonzero(azd < lo)[-1:], np.flatnonzero(azd > hi)[:1]) if j.size]
+        assert edges and all(np.isfinite(cube[k][:, j]).any() for j in edges), k  # evaluated right up to it

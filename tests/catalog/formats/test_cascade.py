@@ -156,6 +156,12 @@ def test_hand_built_beamforming(tmp_path):
     np.testing.assert_array_equal(part.beam_azimuth_deg, [30.0, -0.0, -12.5])
     with pytest.raises(FormatError, match="TX-beamforming capture with 3 bursts; give option beam_azimuth_deg with 3 angles"):
         read_all(tmp_path)
+    for bad in ([-30.0, "0", 12.5], [-30.0, 95.0, 12.5], [-30.0, True, 12.5]):
+        with pytest.raises(FormatError, match=r"option beam_azimuth_deg holds .*; give angles in degrees within \[-90, 90\]"):
+            read_all(tmp_path, beam_azimuth_deg=bad)
+    assert "beam_azimuth_warning" not in part.extra_attrs
+    _, part, _ = read_all(tmp_path, beam_azimuth_deg=[-0.5, 0.0, 0.2])  # radians by mistake: read, with a warning
+    assert "the angles are degrees, not radians" in part.extra_attrs["beam_azimuth_warning"]
 
 
 CHIRP = ChirpParams((77e9, 77.0005e9, 77.001e9), 40e12, 10e6, 5e-6, 5e-6, 40e-6, frame_period_s=0.05)

@@ -103,6 +103,23 @@ def test_write_read_round_trip(tmp_path):
         assert (again.devices[0].lane_mask, again.devices[0].iq_swap) == (3, 1)
 
 
+@pytest.mark.parametrize("gain, db", [(30, 30.0), (48.5, 48.5), ("0x30", 48.0), ("0x5E", 30.0), ("0X1e", 30.0)])
+def test_numbers_written_as_hex_strings_are_read_as_mmwave_studio_writes_them(tmp_path, gain, db):
+    # mmWave Studio writes rxGain_dB as a hex string of rlProfileCfg_t.rxGain (b5:0 gain, b7:6 RF target).
+    data = copy.deepcopy(LEGACY)
+    prof = data["mmWaveDevices"]["rfConfig"]["rlProfiles"][0]["rlProfileCfg_t"]
+    prof.update(rxGain_dB=gain, numAdcSamples="0x100")
+    p = read_mmwave_json(_dump(tmp_path, data)).devices[0].profiles[0]
+    assert (p.rx_gain_db, p.n_samples) == (db, 256)
+    written = json.loads(write_mmwave_json(tmp_path / "w.mmwave.json", [read_mmwave_json(_dump(tmp_path, data)).devices[0]]).read_text())
+    devs = written["mmWaveDevices"]
+    dev = devs[0] if isinstance(devs, list) else devs
+    assert dev["rfConfig"]["rlProfiles"][0]["rlProfileCfg_t"]["rxGain_dB"] == f"0x{int(round(db)):X}"
+    prof.update(rxGain_dB="48 dB")
+    with pytest.raises(FormatError, match=r"rxGain_dB is '48 dB'; expected a number or a hex string"):
+        read_mmwave_json(_dump(tmp_path, data))
+
+
 def test_device_list_sorted_by_id(tmp_path):
     d0 = copy.deepcopy(LEGACY["mmWaveDevices"])
     devs = []
