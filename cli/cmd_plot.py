@@ -42,6 +42,8 @@ def register(app: typer.Typer) -> None:
         def cmd(
             experiment: Annotated[str, typer.Option("--experiment", "-e")],
             trial: Annotated[str | None, typer.Option("--trial")] = None,
+            run_key: Annotated[str | None, typer.Option(
+                "--run-key", help="Only this run (a run_key of the results tables); default: every run.")] = None,
             out: OutOpt = Path("plots"),
             store: StoreOpt = None,
             json_out: JsonOpt = False,
@@ -50,7 +52,7 @@ def register(app: typer.Typer) -> None:
             from radarflow.catalog.store import Store
             from radarflow.flows.plots import plot_product
 
-            paths = plot_product(Store(store_root(store)), alg, experiment, out, trial=trial)
+            paths = plot_product(Store(store_root(store)), alg, experiment, out, trial=trial, run_key=run_key)
             emit([str(p) for p in paths], json_out, "\n".join(map(str, paths)))
 
         cmd.__doc__ = f"The {alg} maps of a run in the global frame, with truth and the radar positions."

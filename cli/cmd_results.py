@@ -8,18 +8,20 @@ import typer
 
 from radarflow.cli.common import DebugOpt, JsonOpt, StoreOpt, emit, handle_errors, store_root
 
-# Statistics over the finite values; `undefined` counts the NaN rows (e.g. precision of a run
-# with no scored detection, 0 / 0), which are listed rather than silently dropped.
+# Statistics over every defined value, +inf included (a miss: no detection at all, so its error is
+# infinite and the median and mean must not leave it out); `undefined` counts the NaN rows (e.g.
+# precision of a run with no scored detection, 0 / 0), which are listed rather than silently dropped.
 SUMMARY_SQL = """
-SELECT experiment, algorithm, variant, metric, unit,
-       count(*) FILTER (WHERE isfinite(value)) AS n,
-       count(*) FILTER (WHERE value IS NULL OR NOT isfinite(value)) AS undefined,
-       median(value) FILTER (WHERE isfinite(value)) AS median,
-       quantile_cont(value, 0.9) FILTER (WHERE isfinite(value)) AS p90,
-       avg(value) FILTER (WHERE isfinite(value)) AS mean
+SELECT experiment, algorithm, variant, metric, unit{extra_cols},
+       count(*) FILTER (WHERE NOT isnan(value)) AS n,
+       count(*) FILTER (WHERE value = 'inf'::DOUBLE) AS infinite,
+       count(*) FILTER (WHERE value IS NULL OR isnan(value)) AS undefined,
+       median(value) FILTER (WHERE NOT isnan(value)) AS median,
+       quantile_cont(value, 0.9) FILTER (WHERE NOT isnan(value)) AS p90,
+       avg(value) FILTER (WHERE NOT isnan(value)) AS mean
 FROM metrics
 WHERE true {where}
-GROUP BY ALL ORDER BY experiment, algorithm, metric, variant
+GROUP BY ALL ORDER BY experiment, algorithm, metric, variant{extra_cols}
 """
 
 
@@ -30,6 +32,23 @@ def _table(cols, rows) -> str:
     widths = [max(len(c), *(len(r[i]) for r in cells)) for i, c in enumerate(cols)]
     line = lambda vals: "  ".join(v.ljust(w) for v, w in zip(vals, widths))  # noqa: E731
     return "\n".join([line(cols), line(["-" * w for w in widths])] + [line(r) for r in cells])
+
+
+def _cells_read(store, info: dict) -> list[str]:
+    """The store cells a run read (its product's ``unit``: cells + background), else the trial's cells."""
+    import json
+
+    base = ("experiments", info["experiment"], "products", info["algorithm"])
+    keys = store.loc.listdir(*base) if store.loc.exists(*base) else []
+    for key in sorted(keys, key=lambda k: k != info["run_key"]):  # the primary variant's own product first
+        try:
+            prod = store.open_product(info["experiment"], info["algorithm"], key)
+        except ValueError:
+            continue
+        if info["run_key"] in json.loads(prod.attrs.get("run_keys", "{}")).values():
+            unit = json.loads(prod.attrs.get("unit", "{}"))
+            return list(unit.get("cells", [])) + list(unit.get("background", []))
+    return sorted(k for k in store.ledger(info["experiment"]) if k.endswith("__" + info["trial"]))
 
 
 def register(app: typer.Typer) -> None:
@@ -64,14 +83,18 @@ def register(app: typer.Typer) -> None:
         sweep_id: Annotated[str | None, typer.Option("--sweep-id", help="Only this results partition.")] = None,
         code_version: Annotated[str | None, typer.Option(
             "--code-version", help="Only the runs of this code version (`current`: this checkout's).")] = None,
+        by_params: Annotated[bool, typer.Option(
+            "--by-params", help="One row per parameter set (params_json) instead of pooling them.")] = False,
         store: StoreOpt = None,
         json_out: JsonOpt = False,
         debug: DebugOpt = False,
     ) -> None:
         """Median / 90th percentile / mean of every metric per experiment, algorithm and variant.
 
-        `n` counts the finite values the statistics use; `undefined` the NaN rows (precision is
-        NaN where a run has no scored detection).
+        `n` counts the values the statistics use, `infinite` those that are +inf (an error with no
+        detection at all: kept, so a miss raises the median instead of dropping out), `undefined` the
+        NaN rows (precision is NaN where a run has no scored detection). Runs with different parameters
+        are pooled unless `--by-params` splits them.
 
         Runs of every code version are pooled unless `--code-version` picks one (a rerun after a code
         change adds rows under new run keys).
@@ -87,7 +110,7 @@ def register(app: typer.Typer) -> None:
                 where += f" AND {col} = ?"
                 args.append(val)
         con = rs.connect(Location.parse(store_root(store)))
-        cur = con.execute(SUMMARY_SQL.format(where=where), args)
+        cur = con.execute(SUMMARY_SQL.format(where=where, extra_cols=", params_json" if by_params else ""), args)
         cols, rows = [d[0] for d in cur.description], cur.fetchall()
         emit([dict(zip(cols, r)) for r in rows], json_out, _table(cols, rows))
 
@@ -108,7 +131,12 @@ def register(app: typer.Typer) -> None:
         out = rs.explain(Location.parse(root), run_key)
         s = Store(root)
         led = s.ledger(out["experiment"]) if s.has(out["experiment"]) else {}
-        sources = sorted({src["path"] + "  sha256=" + src["sha256"][:16] for e in led.values() for src in e["sources"]})
+        cells = _cells_read(s, out) if led else []
+        out["cells"] = cells
+        out["data_changed"] = bool(cells) and all(c in led for c in cells) and (
+            s.data_version(out["experiment"], cells) != out["data_version"])
+        sources = sorted({src["path"] + "  sha256=" + src["sha256"][:16] for c in cells if c in led
+                          for src in led[c]["sources"]})
         out["sources"] = sources
-        human = "\n".join(f"{k}: {v}" for k, v in out.items() if k != "sources") + "\nsources:\n  " + "\n  ".join(sources)
+        human = "\n".join(f"{k}: {v}" for k, v in out.items() if k not in ("sources", "cells")) + "\nsources:\n  " + "\n  ".join(sources)
         emit(out, json_out, human)

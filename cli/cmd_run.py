@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from enum import Enum
 from typing import Annotated
 
@@ -27,8 +28,10 @@ def register(app: typer.Typer) -> None:
     @handle_errors
     def run(
         algorithm: Annotated[Algorithm, typer.Argument(help="hydra | mpl | muldar")],
-        experiment: Annotated[str, typer.Option("--experiment", "-e", help="Experiment name in the store.")],
+        experiment: Annotated[str | None, typer.Option("--experiment", "-e", help="Experiment name in the store.")] = None,
         param: ParamOpt = None,
+        list_params: Annotated[bool, typer.Option(
+            "--list-params", help="Print the algorithm's parameters with their defaults and exit.")] = False,
         sweep_id: Annotated[str, typer.Option("--sweep-id", help="Results partition ([a-z][a-z0-9_-]*).")] = "adhoc",
         trial: Annotated[list[str] | None, typer.Option("--trial", help="Only these trials (repeatable).")] = None,
         scheduler: SchedulerOpt = None,
@@ -38,19 +41,31 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Run an algorithm on every capture of an experiment: maps to the store, detections + metrics to Parquet.
 
+        `--list-params` prints every parameter with its default.
         `--param method=exact` runs the exact twins (hydra, muldar); `--param preset=reference` selects
         MULDAR's public-code preset.  Results land under <store>/results/ (query them with `radarflow results`).
         """
         from radarflow.flows.engine import run_algorithm
-        from radarflow.flows.runs import parse_params
+        from radarflow.flows.runs import param_table, parse_params
         from radarflow.schemas.results import SWEEP_ID_RE
 
+        if list_params:
+            rows = param_table(algorithm.value)
+            human = "\n".join(f"{r['name']}={json.dumps(r['default'])}" + (f"  # {r['description']}" if r["description"] else "")
+                              for r in rows)
+            emit(rows, json_out, human)
+            return
+        if not experiment:
+            raise ValueError("run: give --experiment NAME (radarflow catalog list shows them)")
         if not SWEEP_ID_RE.match(sweep_id):
             raise ValueError(f"--sweep-id {sweep_id!r} must match [a-z][a-z0-9_-]*")
         root = store_root(store)
         out = run_algorithm(root, algorithm.value, experiment, parse_params(param or []), sweep_id=sweep_id,
                             trials=trial or None, scheduler=scheduler,
                             on_start=lambda n: info(f"running {algorithm.value} on {experiment}: {n} unit(s) ..."))
+        for o in out:
+            for w in o.get("warnings", []):
+                info(f"warning: {o['unit']['experiment']} {o['unit']['trial']}: {w}")
         n_det = sum(o.get("detections", 0) for o in out)
         human = f"{algorithm.value}: {len(out)} unit(s), {n_det} detection(s), results in {root}/results (sweep_id={sweep_id})"
         emit(out, json_out, human)

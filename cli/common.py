@@ -52,6 +52,10 @@ def handle_errors(fn):
             if kwargs.get("debug"):
                 raise
             typer.echo(f"radarflow: error: {one_line(e)}", err=True)
+            if kwargs.get("json_out"):  # scripts get every problem (a ManifestError's line shows the first few)
+                problems = getattr(e, "errors", None)
+                problems = list(problems) if isinstance(problems, list) else [one_line(e)]
+                typer.echo(json.dumps({"error": one_line(e), "problems": problems}))
             raise typer.Exit(2) from None
 
     return wrapper

@@ -157,12 +157,24 @@ def _legend(ax) -> None:
         ax.legend(list(seen.values()), list(seen), loc="best", fontsize=7, framealpha=0.85)
 
 
-def plot_product(store: Store, algorithm: str, experiment: str, out: Path, *, trial: str | None = None) -> list[Path]:
-    """Every 2-D map of the algorithm's products in the global frame, with truth and radar positions."""
+def plot_product(store: Store, algorithm: str, experiment: str, out: Path, *, trial: str | None = None,
+                 run_key: str | None = None) -> list[Path]:
+    """Every 2-D map of the algorithm's products in the global frame, with truth and radar positions.
+
+    ``run_key`` picks one run: the product's own key or the run key of any of its variants (the
+    ``run_key`` column of the results tables).
+    """
     ds = store.open(experiment)
+    products = _products_for(store, experiment, algorithm, trial)
+    if run_key is not None:
+        picked = [(k, p) for k, p in products if run_key == k or run_key in json.loads(p.attrs.get("run_keys", "{}")).values()]
+        if not picked:
+            raise ValueError(f"no {algorithm} product of experiment {experiment!r} has run key {run_key!r}; its run keys: "
+                             + ", ".join(k for k, _ in products))
+        products = picked
     out.mkdir(parents=True, exist_ok=True)
     paths = []
-    for key, prod in _products_for(store, experiment, algorithm, trial):
+    for key, prod in products:
         unit = json.loads(prod.attrs.get("unit", "{}"))
         maps = _map_order(algorithm, [str(v) for v in prod.data_vars if prod[v].ndim == 2 and prod[v].dtype != bool])
         if not maps:
@@ -180,7 +192,7 @@ def plot_product(store: Store, algorithm: str, experiment: str, out: Path, *, tr
         fig.suptitle(f"{algorithm} {experiment} {unit.get('trial', '')} {unit.get('radar') or ''} run {key}")
         fig.tight_layout()
         path = out / f"{experiment}_{algorithm}_{unit.get('trial', key)}_{key}.png"
-        fig.savefig(path, dpi=100)
+        fig.savefig(path, dpi=100, bbox_inches="tight")  # the colour bars' labels stay inside the image
         plt.close(fig)
         paths.append(path)
     return paths

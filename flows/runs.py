@@ -24,6 +24,7 @@ from radarflow.catalog.store import Store, cell_key
 from radarflow.catalog.version import code_version
 from radarflow.ops import scoring
 from radarflow.ops.detections import AlgorithmResult
+from radarflow.ops.metrics import outline_points, targets
 from radarflow.schemas.results import run_key as make_run_key
 
 
@@ -103,7 +104,7 @@ ALGORITHMS: dict[str, AlgorithmSpec] = {
     ),
     "mpl": AlgorithmSpec(
         "mpl", _mpl_params, ("mpl", "sigma-superposition", "mpl-beam"), "mpl", "uwb", False, _mpl_compute,
-        lambda r, t, v: scoring.score_point_sets(r, t, v, squared=False),
+        lambda r, t, v: scoring.score_point_sets(r, t, v, squared=False, per_target=True),
     ),
     "muldar": AlgorithmSpec(
         "muldar", _muldar_params, ("muldar", "mono", "multi"), "muldar", "fmcw", False, _muldar_compute,
@@ -120,16 +121,28 @@ def algorithm(name: str) -> AlgorithmSpec:
 
 
 def parse_params(pairs: list[str] | tuple[str, ...]) -> dict[str, Any]:
-    """``["cap=6", "method=exact", "beams=[0, 10]"]`` -> dict (values parsed as YAML scalars/lists)."""
+    """``["cap=6", "method=exact", "beams=[0, 10]", "grid_y_m=0,2.6"]`` -> dict.
+
+    Values are parsed as YAML scalars/lists; a bare comma-separated list of numbers (``0,2.6``) is
+    a list too, as a shell user would write it.
+    """
     out: dict[str, Any] = {}
     for p in pairs:
         if "=" not in p:
             raise ValueError(f"--param {p!r}: expected key=value")
         k, v = p.split("=", 1)
         try:
-            out[k.strip()] = yaml.safe_load(v) if v.strip() else ""
+            val = yaml.safe_load(v) if v.strip() else ""
         except yaml.YAMLError:
-            out[k.strip()] = v
+            val = v
+        if isinstance(val, str) and "," in val:
+            try:
+                parts = [yaml.safe_load(x) for x in val.split(",")]
+            except yaml.YAMLError:
+                parts = []
+            if parts and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in parts):
+                val = parts
+        out[k.strip()] = val
     return out
 
 
@@ -148,6 +161,14 @@ def resolve_params(alg: str, params: dict[str, Any]):
         valid = ", ".join(sorted(cls.model_fields))
         extra = f"; valid parameters: {valid}" if first["type"] == "extra_forbidden" else ""
         raise ValueError(f"--param {loc}: {first['msg']} (got {first.get('input')!r}){extra}") from None
+
+
+def param_table(alg: str) -> list[dict[str, Any]]:
+    """Every ``--param`` of ``alg``: name, default (JSON-ready) and description, from its pydantic model."""
+    cls = algorithm(alg).params_cls()
+    defaults = cls().model_dump(mode="json")
+    return [{"name": name, "default": defaults.get(name), "description": f.description or ""}
+            for name, f in sorted(cls.model_fields.items())]
 
 
 def plan_units(store: Store, alg: str, experiment: str, trials: list[str] | None = None) -> list[Unit]:
@@ -259,8 +280,29 @@ def run_unit(store_url: str, alg: str, unit: Unit, params: dict, sweep_id: str =
         mrows.append({**common, "variant": v, "metric": "seconds", "value": seconds, "unit": "s", "target_id": "all",
                       "run_key": rk, "params_json": json.dumps(resolved, sort_keys=True)})
         rs.write_part(store.loc, "metrics", mrows, sweep_id=sweep_id, algorithm=alg, run_key=rk)
+    warnings = list(result.extra.get("warnings", [])) + _extent_warnings(alg, result.maps, truth)
     return {"unit": asdict(unit), "run_keys": {v: keys[v] for v in produced}, "detections": n_det,
-            "seconds": seconds, "product": product, "skipped": False}
+            "seconds": seconds, "product": product, "skipped": False, "warnings": warnings}
+
+
+_EXTENT_PARAMS = {"muldar": "--param grid_x_m=XMIN,XMAX --param grid_y_m=YMIN,YMAX",
+                  "mpl": "--param extent_m=XMIN,XMAX,YMIN,YMAX"}
+
+
+def _extent_warnings(alg: str, maps: xr.Dataset, truth: list[dict]) -> list[str]:
+    """A line per scored target outside an image grid (x, y): it cannot be found there, only missed."""
+    if alg not in _EXTENT_PARAMS or "x" not in maps.coords or "y" not in maps.coords:
+        return []
+    x, y = np.asarray(maps["x"].values, float), np.asarray(maps["y"].values, float)
+    out = []
+    for o in targets(truth):
+        pts = outline_points(o)
+        inside = (pts[:, 0] >= x.min()) & (pts[:, 0] <= x.max()) & (pts[:, 1] >= y.min()) & (pts[:, 1] <= y.max())
+        if not inside.all():
+            out.append(f"target {o.get('id')!r} lies {'partly ' if inside.any() else ''}outside the image "
+                       f"(x {x.min():.2f}..{x.max():.2f} m, y {y.min():.2f}..{y.max():.2f} m), so its metrics score "
+                       f"a miss; widen the grid with {_EXTENT_PARAMS[alg]}")
+    return out
 
 
 def _produced(spec: AlgorithmSpec, result: AlgorithmResult) -> list[str]:

@@ -332,6 +332,7 @@ def averaged_signals(scene: xr.Dataset, params: MuldarParams | None = None) -> x
     avg = (synced * w).sum(("frame", "chirp")) / w.sum(("frame", "chirp"))
     avg = avg.transpose("radar", "tx_config", "rx", "sample").compute()
     out = np.asarray(avg.values, np.complex128) / st.weight[None, :, None, None]
+    coherence = direct_path_coherence(out, steer, bist)
     out = suppress_low_paths(
         out, rho_min_m=p.rho_min_m, rho_guard_m=p.rho_guard_m, slope_hz_per_s=st.slope, fs_hz=st.fs
     )
@@ -339,8 +340,33 @@ def averaged_signals(scene: xr.Dataset, params: MuldarParams | None = None) -> x
         out,
         dims=("radar", "tx_config", "rx", "sample"),
         coords={"radar": scene["radar"].values},
-        attrs={"units": "1", "long_name": "synchronised, averaged, direct-path-suppressed chirp"},
+        attrs={"units": "1", "long_name": "synchronised, averaged, direct-path-suppressed chirp",
+               "direct_path_coherence": json.dumps(np.round(coherence, 4).tolist())},
     )
+
+
+def direct_path_coherence(avg: np.ndarray, steer: np.ndarray, bistatic: np.ndarray) -> np.ndarray:
+    """How well the tone that synchronisation put at DC comes from the other radar's direction.
+
+    After :func:`sync_chirps` the path it locked on is a DC tone.  Its receive-array signature
+    ``x_m`` (the Hann-windowed DC bin of the averaged chirp, per rx) is compared with the direct
+    path's steering weights ``w``: ``|sum_m w_m x_m| / (|w| |x|)``, 1 when the tone arrives from the
+    transmitting radar's direction, lower when the sync locked on a reflection from elsewhere (the
+    direct path blocked or below the noise).  NaN for monostatic slots.  A diagnostic, not used by
+    the imaging.
+
+    Parameters
+    ----------
+    avg : ndarray (radar, tx_config, rx, sample), the synchronised averaged chirps.
+    steer : ndarray (radar, tx_config, rx), :func:`direct_path_steering` per slot.
+    bistatic : ndarray (radar, tx_config) bool.
+    """
+    x = np.einsum("...n,n->...", avg, np.hanning(avg.shape[-1]))
+    num = np.abs(np.sum(steer * x, axis=-1))
+    den = np.linalg.norm(steer, axis=-1) * np.linalg.norm(x, axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        c = np.where(den > 0, num / den, np.nan)
+    return np.where(bistatic, c, np.nan)
 
 
 def _reference_average(iq: xr.DataArray, st: _Setup, ave_frames: int | None) -> xr.DataArray:
@@ -545,7 +571,8 @@ def muldar_image(scene: xr.Dataset, params: MuldarParams) -> AlgorithmResult:
     p = params.resolved()
     st = _Setup(scene, p)
     gx, gy = _grid(p)
-    mag = group_images(scene, p, magnitude=True)
+    sig = averaged_signals(scene, p)
+    mag = group_images(scene, p, signals=sig, magnitude=True)
     masks = fov_masks(st, gx, gy, p.fov_half_angle_deg)
     maps = fuse(mag, masks, st.nr, p.lambda_mono, p.lambda_bistatic)
     dets: list[Detection] = []
@@ -575,4 +602,28 @@ def muldar_image(scene: xr.Dataset, params: MuldarParams) -> AlgorithmResult:
         coords=coords,
         attrs={"params_json": p.model_dump_json()},
     )
-    return AlgorithmResult(dets, ds, {"params": p.model_dump()})
+    warnings = _sync_warnings(sig, st, scene)
+    if warnings:
+        ds.attrs["warnings"] = json.dumps(warnings)
+    return AlgorithmResult(dets, ds, {"params": p.model_dump(), "warnings": warnings})
+
+
+SYNC_COHERENCE_MIN = 0.7  # below this the synchronised tone does not come from the transmitting radar
+
+
+def _sync_warnings(sig: xr.DataArray, st: _Setup, scene: xr.Dataset) -> list[str]:
+    """One line per radar pair whose direct-path sync locked on something else (:func:`direct_path_coherence`)."""
+    if "direct_path_coherence" not in sig.attrs:
+        return []  # the reference preset's public-code sync
+    coh = np.array(json.loads(sig.attrs["direct_path_coherence"]), float)
+    names = [str(n) for n in scene["radar"].values]
+    out = []
+    for a, b in st.pairs:
+        vals = [coh[r, c] for r in (a, b) for c in st.active if st.tcr[c] == (b if r == a else a)]
+        vals = [v for v in vals if np.isfinite(v)]
+        if vals and min(vals) < SYNC_COHERENCE_MIN:
+            out.append(f"radars {names[a]!r} and {names[b]!r}: the direct-path sync locked on a tone that does not "
+                       f"come from the other radar (receive-array coherence {min(vals):.2f}, 1 = the direct path); "
+                       "the direct path is blocked or below the noise, so the multi and muldar images of this pair "
+                       "are unreliable")
+    return out

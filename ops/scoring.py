@@ -11,7 +11,8 @@ the flow adds the identity columns.  Set-level metrics use ``target_id = "all"``
   (``target_id`` = its truth id); analyses select the ``beyond_fov`` ones through
   the truth stored with the experiment (see ``flows/reproduce.py``).
 * MPL (TTW paper eq. 8): ``chamfer`` between the estimated people and the true
-  positions, ``detections`` (the person count) and precision/recall at 0.3 m.
+  positions, ``localization_error`` per person (the nearest detection),
+  ``detections`` (the person count) and precision/recall at 0.3 m.
 * MULDAR: ``chamfer_sq`` (m^2, the MULDAR definition) and ``chamfer`` (m)
   between the point cloud and the truth outlines sampled every 1 cm.
 """
@@ -21,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from radarflow.ops.detections import AlgorithmResult, Detection
-from radarflow.ops.metrics import chamfer, chamfer_sq, outline_points, precision_recall, targets
+from radarflow.ops.metrics import chamfer, chamfer_sq, localization_error, outline_points, precision_recall, targets
 
 
 def _xy(dets: list[Detection]) -> np.ndarray:
@@ -51,8 +52,13 @@ def score_hydra(result: AlgorithmResult, truth_objects: list[dict], variants: li
     return [{**r, "target_id": r["target_id"] or "all"} for r in rows if r["variant"] in variants]
 
 
-def score_point_sets(result: AlgorithmResult, truth_objects: list[dict], variants: list[str], *, squared: bool) -> list[dict]:
-    """Chamfer metrics (MPL: ``chamfer``; MULDAR: ``chamfer_sq`` and ``chamfer``) per variant."""
+def score_point_sets(result: AlgorithmResult, truth_objects: list[dict], variants: list[str], *, squared: bool,
+                     per_target: bool = False) -> list[dict]:
+    """Chamfer metrics (MPL: ``chamfer``; MULDAR: ``chamfer_sq`` and ``chamfer``) per variant.
+
+    ``per_target`` (MPL) adds SPEC's ``localization_error`` per target: the distance from the
+    person to the nearest detection of the variant (``inf`` when there is none).
+    """
     tgt = targets(truth_objects)
     truth_xy = np.concatenate([outline_points(o) for o in tgt]) if tgt else np.zeros((0, 2))
     rows: list[dict] = []
@@ -61,5 +67,8 @@ def score_point_sets(result: AlgorithmResult, truth_objects: list[dict], variant
         if squared:
             rows.append(_row(variant, "chamfer_sq", chamfer_sq(xy, truth_xy), "m2"))
         rows.append(_row(variant, "chamfer", chamfer(xy, truth_xy), "m"))
+        if per_target:
+            rows += [_row(variant, "localization_error", localization_error(outline_points(o), xy), "m", str(o.get("id")))
+                     for o in tgt]
         rows += _set_metrics(variant, xy, tgt)
     return rows

@@ -32,6 +32,9 @@ MAX_POSES = 10_000
 MAX_CAPTURES = 100_000
 
 
+MAX_SHOWN = 3  # problems spelled out in a ManifestError's message; ``errors`` keeps every one
+
+
 class ManifestError(ValueError):
     """Every problem of one manifest, each as ``field.path: message``."""
 
@@ -39,7 +42,10 @@ class ManifestError(ValueError):
         self.errors = list(errors)
         self.path = str(path) if path is not None else None
         where = f"{self.path}: " if self.path else ""
-        super().__init__(where + "; ".join(self.errors))
+        shown = self.errors[:MAX_SHOWN]
+        more = len(self.errors) - len(shown)  # fifteen captures missing one option read as one line, not 4 kB
+        tail = f"; and {more} more problem(s) (--json lists them all)" if more else ""
+        super().__init__(where + "; ".join(shown) + tail)
 
 
 class _Strict(BaseModel):

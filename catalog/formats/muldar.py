@@ -153,6 +153,29 @@ def _num(cfg: dict, key: str, where: str, *, integer: bool = False) -> float | i
     return int(val) if integer else val
 
 
+# ramp_cfg is in SI units (the public configs.yml: f0 7.701e10, slope 3.8817e13, Fs 2.15e6 ...); a file
+# written in mmWave Studio units (slope 38.8 MHz/us, Fs 2150 ksps, times in us) would otherwise image nonsense.
+_SI_RANGES = {  # key: (low, high, unit, the value in mmWave Studio units -> SI)
+    "f0": (1e9, 1e12, "Hz", "77.0 GHz is 7.7e10"),
+    "slope": (1e11, 1e15, "Hz/s", "38.8 MHz/us is 3.88e13"),
+    "Fs": (1e4, 1e9, "Hz", "2150 ksps is 2.15e6"),
+    "adc_start_time": (0.0, 1e-3, "s", "7 us is 7e-6"),
+    "ramp_time": (1e-7, 1e-2, "s", "60 us is 6e-5"),
+}
+
+
+def _si(ramp: dict, key: str) -> float:
+    """``ramp_cfg[key]`` checked to be a plausible value in SI units (one line naming the unit otherwise)."""
+    val = _num(ramp, key, "ramp_cfg")
+    lo, hi, unit, example = _SI_RANGES[key]
+    if not lo <= val <= hi:
+        raise FormatError(
+            f"configs.yml ramp_cfg.{key} = {ramp[key]!r} is not a plausible value in {unit}; ramp_cfg is in SI units "
+            f"({unit}: {lo:g} to {hi:g}; e.g. {example})"
+        )
+    return val
+
+
 class MuldarConfig:
     """What ``configs.yml`` says, checked: radars, frame shape and chirp parameters (SI units)."""
 
@@ -178,11 +201,11 @@ class MuldarConfig:
             raise FormatError(
                 f"configs.yml ramp_cfg.num_adc = {ramp['num_adc']!r} but chirp_cfg.num_adc = {self.n_sample}; make them agree"
             )
-        self.f0_hz = _num(ramp, "f0", "ramp_cfg")
-        self.slope_hz_per_s = _num(ramp, "slope", "ramp_cfg")
-        self.sample_rate_hz = _num(ramp, "Fs", "ramp_cfg")
-        self.adc_start_s = _num(ramp, "adc_start_time", "ramp_cfg")
-        self.ramp_end_s = _num(ramp, "ramp_time", "ramp_cfg")
+        self.f0_hz = _si(ramp, "f0")
+        self.slope_hz_per_s = _si(ramp, "slope")
+        self.sample_rate_hz = _si(ramp, "Fs")
+        self.adc_start_s = _si(ramp, "adc_start_time")
+        self.ramp_end_s = _si(ramp, "ramp_time")
         idle = _num(ramp, "idel_time", "ramp_cfg") if "idel_time" in ramp else 0.0
         self.idle_s = idle * 1e-6 if idle >= 1e-3 else idle
         self.period_s = (

@@ -58,6 +58,20 @@ def test_bad_manifest_exit_2_one_line(tmp_path, store_root):
     assert not Path(store_root).exists()
 
 
+def test_many_problems_read_as_one_short_line_and_json_lists_them_all(tmp_path, store_root):
+    caps = ", ".join(f"{{radar: u, pose: 0, trial: t{k}, format: xethru-datafloat, path: a{k}.dat}}" for k in range(6))
+    p = tmp_path / "experiment.yaml"
+    p.write_text("experiment: ok\nkind: uwb\nradars: []\ncaptures: [" + caps + "]\n")
+    r = runner.invoke(app, ["ingest", str(p), "--store", store_root, "--json"])
+    assert r.exit_code == 2
+    (line,) = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert line.count("unknown radar 'u'") == 3 and line.endswith("; and 3 more problem(s) (--json lists them all)")
+    out = json.loads(r.stdout)
+    assert out["error"] == line.removeprefix("radarflow: error: ")
+    assert [e.split(":")[0] for e in out["problems"]] == [f"captures[{k}].radar" for k in range(6)]
+    assert not Path(store_root).exists()
+
+
 def test_unknown_experiment_exit_2(store_root):
     r = runner.invoke(app, ["catalog", "show", "nope", "--store", store_root])
     assert r.exit_code == 2 and "no experiment 'nope'" in r.stderr
@@ -142,7 +156,29 @@ def test_results_summary_counts_undefined_rows_instead_of_dropping_them(tmp_path
         rs.write_part(loc, "metrics", rows, sweep_id="adhoc", algorithm="hydra", run_key=key)
     rows = [dict(base, run_key="3" * 16, variant="double-bounce", metric="precision_0p3", value=float("nan"), target_id=None)]
     rs.write_part(loc, "metrics", rows, sweep_id="adhoc", algorithm="hydra", run_key="3" * 16)
+    for key, err, params in (("4" * 16, 0.2, "{}"), ("5" * 16, float("inf"), "{}"), ("6" * 16, 0.4, '{"cap": 3}')):
+        rows = [dict(base, run_key=key, metric="localization_error", value=err, unit="m", target_id="h1", params_json=params)]
+        rs.write_part(loc, "metrics", rows, sweep_id="adhoc", algorithm="hydra", run_key=key)
     r = runner.invoke(app, ["results", "summary", "--store", str(tmp_path / "store"), "--json"])
     assert r.exit_code == 0, r.output
-    got = {row["variant"]: (row["n"], row["undefined"], row["median"]) for row in json.loads(r.stdout)}
-    assert got == {"single-bounce": (2, 1, 0.75), "double-bounce": (0, 1, None)}
+    got = {(row["variant"], row["metric"]): (row["n"], row["infinite"], row["undefined"], row["median"])
+           for row in json.loads(r.stdout)}
+    assert got == {("single-bounce", "precision_0p3"): (2, 0, 1, 0.75), ("double-bounce", "precision_0p3"): (0, 0, 1, None),
+                   ("single-bounce", "localization_error"): (3, 1, 0, 0.4)}  # a miss (inf) counts: median 0.4, not 0.3
+    r = runner.invoke(app, ["results", "summary", "--store", str(tmp_path / "store"), "--json", "--by-params"])
+    got = {row["params_json"]: row["median"] for row in json.loads(r.stdout) if row["metric"] == "localization_error"}
+    assert got == {"{}": float("inf"), '{"cap": 3}': 0.4}
+
+
+def test_run_list_params_prints_every_parameter_with_its_default():
+    from radarflow.flows.runs import algorithm
+
+    r = runner.invoke(app, ["run", "mpl", "--list-params", "--json"])
+    assert r.exit_code == 0, r.output
+    rows = {row["name"]: row for row in json.loads(r.stdout)}
+    assert set(rows) == set(algorithm("mpl").params_cls().model_fields)
+    assert rows["sigma_i_m"]["default"] == 0.05 and "ring width" in rows["sigma_i_m"]["description"]
+    r = runner.invoke(app, ["run", "hydra", "--list-params"])
+    assert r.exit_code == 0 and "\ncap=6\n" in r.stdout and 'method="fast"' in r.stdout
+    r = runner.invoke(app, ["run", "hydra"])
+    assert r.exit_code == 2 and "give --experiment NAME" in r.stderr

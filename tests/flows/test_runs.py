@@ -17,6 +17,7 @@ runner = CliRunner()
 
 def test_parse_params_types():
     assert parse_params(["a=1", "b=0.5", "c=true", "d=[1, 2]", "e=exact"]) == {"a": 1, "b": 0.5, "c": True, "d": [1, 2], "e": "exact"}
+    assert parse_params(["g=0,2.6", "h=-1.0, 1", "i=a,b", "j=1,x"]) == {"g": [0, 2.6], "h": [-1.0, 1], "i": "a,b", "j": "1,x"}
     with pytest.raises(ValueError, match="expected key=value"):
         parse_params(["oops"])
 
@@ -53,6 +54,20 @@ def test_run_unit_writes_spec_tables_and_is_idempotent(uwb_store):
     cols, rows = rs.query(Location.parse(uwb_store), "SELECT DISTINCT variant, params_json FROM metrics ORDER BY variant")
     assert [r[0] for r in rows] == ["mpl", "sigma-superposition"]
     assert json.loads(rows[0][1])["sigma_i_m"] == 0.05  # defaults fully resolved into the row
+    # MPL's localization_error per person: the distance to the nearest detection of the same run
+    truth = {o["id"]: (o["x"], o["y"]) for o in json.loads(s.open("flow-uwb").attrs["truth"])
+             if o["trial"] == "t000" for o in o["objects"] if o.get("role", "target") == "target"}
+    n_dets = 0
+    for key in out1["run_keys"].values():
+        _, dets = rs.query(Location.parse(uwb_store), f"SELECT x_m, y_m FROM detections WHERE run_key = '{key}'")
+        _, errs = rs.query(Location.parse(uwb_store), "SELECT target_id, value FROM metrics WHERE "
+                                                      f"run_key = '{key}' AND metric = 'localization_error'")
+        assert truth and sorted(t for t, _ in errs) == sorted(truth)
+        n_dets += len(dets)
+        for tid, value in errs:
+            want = min((((x - truth[tid][0]) ** 2 + (y - truth[tid][1]) ** 2) ** 0.5 for x, y in dets), default=float("inf"))
+            assert value == pytest.approx(want)
+    assert n_dets > 0
     prod = s.open_product("flow-uwb", "mpl", out1["run_keys"]["mpl"])
     assert prod.attrs["run_key"] == out1["run_keys"]["mpl"] and "code_version" in prod.attrs
     # resume skips finished runs
@@ -81,6 +96,12 @@ def test_cli_run_query_summary_explain_through_prefect(uwb_store, tmp_path):
     r = runner.invoke(app, ["results", "explain", key, "--store", uwb_store, "--json"])
     info = json.loads(r.stdout)
     assert info["experiment"] == "flow-uwb" and info["params"]["sigma_i_m"] == 0.05 and info["sources"]
+    # only the cells this run read (its trial's 3 positions), not the whole experiment's
+    led = Store(uwb_store).ledger("flow-uwb")
+    assert info["cells"] and all(c.endswith("__" + info["trial"]) for c in info["cells"]) and len(info["cells"]) < len(led)
+    assert info["data_changed"] is False
+    assert set(info["sources"]) == {src["path"] + "  sha256=" + src["sha256"][:16] for c in info["cells"]
+                                    for src in led[c]["sources"]}
     r = runner.invoke(app, ["results", "query", "SELEC nonsense", "--store", uwb_store])
     assert r.exit_code == 2 and "SQL error" in r.stderr
     r = runner.invoke(app, ["run", "mpl", "--experiment", "flow-uwb", "--store", uwb_store, "--param", "bogus=1"])
@@ -92,6 +113,13 @@ def test_cli_run_query_summary_explain_through_prefect(uwb_store, tmp_path):
     r = runner.invoke(app, ["plot", "mpl", "--experiment", "flow-uwb", "--trial", "t000", "--store", uwb_store, "--out", str(tmp_path / "p")])
     assert r.exit_code == 0, r.output
     assert all(Path(p).stat().st_size > 1000 for p in r.stdout.split())
+    r = runner.invoke(app, ["plot", "mpl", "--experiment", "flow-uwb", "--run-key", key, "--store", uwb_store,
+                            "--out", str(tmp_path / "one"), "--json"])
+    assert r.exit_code == 0, r.output
+    (only,) = json.loads(r.stdout)
+    assert Path(only).stat().st_size > 1000
+    r = runner.invoke(app, ["plot", "mpl", "--experiment", "flow-uwb", "--run-key", "0" * 16, "--store", uwb_store])
+    assert r.exit_code == 2 and "has run key '0000000000000000'; its run keys: " in r.stderr
 
 
 def test_scene_file_end_to_end_double_bounce_finds_the_human_outside_the_beam(tmp_path, store_root):
@@ -335,3 +363,21 @@ def test_stored_exact_maps_equal_an_independent_spec_sum_at_the_recorded_anchors
         assert inside.any() and not np.isfinite(cube[k][:, inside]).any(), k
         edges = [j for j in (np.flatnonzero(azd < lo)[-1:], np.flatnonzero(azd > hi)[:1]) if j.size]
         assert edges and all(np.isfinite(cube[k][:, j]).any() for j in edges), k  # evaluated right up to it
+
+
+def test_a_target_outside_the_image_grid_is_named_in_a_warning():
+    import numpy as np
+    import xarray as xr
+
+    from radarflow.flows.runs import _extent_warnings
+
+    maps = xr.Dataset(coords={"x": np.linspace(-0.8, 0.7, 5), "y": np.linspace(0.0, 1.7, 5)})
+    truth = [{"id": "near", "kind": "human", "x": 0.0, "y": 1.0},
+             {"id": "board", "kind": "plane", "points": [[-0.4, 1.5], [0.4, 2.1]]},
+             {"id": "far", "kind": "human", "x": 0.0, "y": 2.5},
+             {"id": "wall", "kind": "human", "x": 0.0, "y": 3.0, "role": "reflector"}]
+    got = _extent_warnings("muldar", maps, truth)
+    assert [w.split(" lies")[0] for w in got] == ["target 'board'", "target 'far'"]
+    assert "partly outside the image (x -0.80..0.70 m, y 0.00..1.70 m)" in got[0]
+    assert got[1].endswith("widen the grid with --param grid_x_m=XMIN,XMAX --param grid_y_m=YMIN,YMAX")
+    assert _extent_warnings("hydra", maps, truth) == []

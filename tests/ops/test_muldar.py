@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import sys
 
@@ -146,3 +147,23 @@ def test_silent_slots_are_skipped():
     assert g[1].max() == 0 and g[3].max() > 0  # radar 1's mono group is empty; pair (0, 1) keeps 1 -> 0 ... 0 -> 1
     res = muldar_image(scene, p)
     assert _near(res.by_variant("muldar"), TARGET, 0.03)
+
+
+def test_a_sync_locked_on_a_reflection_is_reported_not_silent():
+    """With the direct path present the synchronised tone comes from the other radar (coherence 1); with it
+    below the noise the sync locks on the strongest reflection and the result says so, naming the pairs."""
+    from radarflow.ops.muldar import SYNC_COHERENCE_MIN, averaged_signals
+
+    scats = [Scatterer(TARGET, 1.0)]
+    ok = make_scene(scats, n_frame=2, noise=0.05, seed=4)[0]
+    sig = averaged_signals(ok, MuldarParams(**GRID))
+    coh = np.array(json.loads(sig.attrs["direct_path_coherence"]), float)
+    assert np.isnan(coh).sum() == 6 and np.nanmin(coh) > 0.99  # 3 radars x 2 monostatic slots are NaN
+    assert muldar_image(ok, MuldarParams(**GRID)).extra["warnings"] == []
+    blocked = make_scene(scats, n_frame=2, noise=0.05, seed=4, direct_amp=0.0)[0]
+    res = muldar_image(blocked, MuldarParams(**GRID))
+    coh = np.array(json.loads(averaged_signals(blocked, MuldarParams(**GRID)).attrs["direct_path_coherence"]), float)
+    assert np.nanmax(coh) < SYNC_COHERENCE_MIN
+    assert len(res.extra["warnings"]) == 3 and all("direct-path sync locked on a tone" in w for w in res.extra["warnings"])
+    assert json.loads(res.maps.attrs["warnings"]) == res.extra["warnings"]
+    assert "radars 'r0' and 'r1'" in res.extra["warnings"][0]

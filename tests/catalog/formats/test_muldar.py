@@ -251,7 +251,17 @@ def test_inconsistencies_are_format_errors(recording):
     cfg.write_text(text.replace("slope: ", "slope: fast #"))
     with pytest.raises(FormatError, match=r"ramp_cfg\.slope = 'fast' is not a number"):
         _reader(base, rel).probe()
+    # a configs.yml in mmWave Studio units (MHz/us, ksps, us) instead of SI
+    import yaml
+
+    for key, val in (("slope", 38.816929), ("Fs", 2150), ("adc_start_time", 7), ("f0", 77.01)):
+        data = yaml.safe_load(text)
+        data["ramp_cfg"][key] = val
+        cfg.write_text(yaml.safe_dump(data))
+        with pytest.raises(FormatError, match=rf"ramp_cfg\.{key} = {val!r} is not a plausible value in .*ramp_cfg is in SI units"):
+            _reader(base, rel).probe()
     cfg.write_text(text)
+    _reader(base, rel).probe()  # the SI file itself passes
     (base / rel / "radar_1.bin").unlink()
     with pytest.raises(FormatError, match=r"radar_1\.bin is missing.*idx 1 \('left'\)"):
         _reader(base, rel).probe()
