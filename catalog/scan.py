@@ -409,6 +409,12 @@ def draft_manifest(folder: Path) -> tuple[str, list[str]]:
             handlers[f.format](f)
     if not draft.captures:
         raise FormatError(f"no readable recordings in {str(root)!r}: " + "; ".join(draft.notes))
+    if kind == "uwb" and len(draft.captures) > 1:
+        draft.notes.append(
+            "every X4 capture is drafted at pose 0 in a trial of its own: MPL localises from several radar "
+            "positions (and rotations) of one scene, so add a pose per position to radars[0].poses, give each "
+            "capture its pose index and orientation_deg, and one trial name to the captures of one scene"
+        )
     gaps = _number_fills(draft)
     experiment = _slug(root.resolve().name, "experiment")[:64]
     text = _emit(draft, experiment, kind, len(found))

@@ -189,7 +189,8 @@ def plot_product(store: Store, algorithm: str, experiment: str, out: Path, *, tr
             ax.set(title=name, xlabel="x (m)", ylabel="y (m)", aspect="equal")
             ax.set_facecolor(_NOT_EVALUATED)
         _legend(axes[0][0])
-        fig.suptitle(f"{algorithm} {experiment} {unit.get('trial', '')} {unit.get('radar') or ''} run {key}")
+        fig.suptitle(f"{algorithm} {experiment} {unit.get('trial', '')} {unit.get('radar') or ''} run {key}"
+                     + _changed_params(algorithm, prod.attrs.get("params")))
         fig.tight_layout()
         path = out / f"{experiment}_{algorithm}_{unit.get('trial', key)}_{key}.png"
         fig.savefig(path, dpi=100, bbox_inches="tight")  # the colour bars' labels stay inside the image
@@ -203,6 +204,21 @@ PREFERRED = {
     "muldar": ["mono", "multi", "muldar"],
     "mpl": ["sigma-superposition", "mpl"],
 }
+
+
+def _changed_params(algorithm: str, params_attr: str | dict | None) -> str:
+    """The run's parameters that differ from the defaults, for the title (``""`` when none or unknown)."""
+    from radarflow.flows.runs import resolve_params
+
+    try:
+        params = json.loads(params_attr) if isinstance(params_attr, str) else dict(params_attr or {})
+        defaults = resolve_params(algorithm, {}).model_dump(mode="json")
+    except (TypeError, ValueError):
+        return ""
+    changed = [f"{k}={json.dumps(v)}" for k, v in sorted(params.items()) if k in defaults and defaults[k] != v]
+    if len(changed) > 6:
+        changed = changed[:6] + [f"and {len(changed) - 6} more"]
+    return "\n" + ", ".join(changed) if changed else ""
 
 
 def _map_order(algorithm: str, names: list[str]) -> list[str]:

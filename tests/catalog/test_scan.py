@@ -99,6 +99,7 @@ def test_xethru_folder_gaps_filled_then_loads_and_probes(tmp_path):
     assert paths == ["radars[0].poses[0]", "captures[1].options.fps", "captures[2].options.fps"]
     assert text.count(FILL_ME + "  # FILL_ME") == len(gaps)
     assert "5 frames x 16 bins, frame counter 3..9, 2 dropped" in text
+    assert "# NOTE: every X4 capture is drafted at pose 0 in a trial of its own: MPL localises from several" in text
     with pytest.raises(ManifestError, match=r"radars\[0\]\.poses\[0\]"):
         (root / "experiment.yaml").write_text(text)
         load_manifest(root / "experiment.yaml")

@@ -43,3 +43,17 @@ def test_colour_bar_label_says_units_and_stretch():
     power = xr.DataArray(np.ones((2, 2)), name="power_1", attrs={"units": "V2"})
     assert _colour_label(tcr) == "linear, gamma-0.4 colours"
     assert _colour_label(power) == "V2, gamma-0.4 colours"
+
+
+def test_the_title_names_the_parameters_that_differ_from_the_defaults():
+    import json
+
+    from radarflow.flows.plots import _changed_params
+    from radarflow.flows.runs import resolve_params
+
+    params = resolve_params("muldar", {"preset": "default", "lambda_mono": 3.0}).model_dump(mode="json")
+    assert _changed_params("muldar", json.dumps(params)) == "\nlambda_mono=3.0"
+    assert _changed_params("hydra", resolve_params("hydra", {}).model_dump(mode="json")) == ""
+    many = resolve_params("hydra", {"cap": 3, "max_order": 2, "window": "none", "method": "exact", "leakage_factor": 0,
+                                    "beam_maps": True, "triple_leakage_factor": 0}).model_dump(mode="json")
+    assert _changed_params("hydra", many).endswith(", and 1 more") and _changed_params("hydra", "not json") == ""
