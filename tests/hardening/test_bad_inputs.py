@@ -359,6 +359,34 @@ def cascade_bad_option(d):
     return cascade(d, skip_first_frame="yes")
 
 
+def _cascade_bf(d: Path, beams) -> Path:
+    """A TX-beamforming cascade capture (3 bursts) with option ``beam_azimuth_deg = beams``."""
+    write_cascade(d / "cap", _rng_iq((3, 2, 1, 16, 8)), chirp=CHIRP, mode="beamforming", beam_azimuth_deg=[-20.0, 0.0, 20.0])
+    radars = [{"name": "casc", "model": "ti-awr2243-cascade", "poses": [POSE]}]
+    cap = {"radar": "casc", "pose": 0, "trial": "t000", "format": "ti-cascade", "path": "cap",
+           "options": {"beam_azimuth_deg": beams}}
+    return _manifest(d, "fmcw", radars, [cap])
+
+
+def cascade_beam_angle_out_of_range(d):
+    return _cascade_bf(d, [-20.0, 0.0, 120.0])
+
+
+def cascade_beam_angle_not_a_number(d):
+    return _cascade_bf(d, [-20.0, "zero", 20.0])
+
+
+def cascade_rx_gain_not_a_number(d):
+    m = cascade(d)
+
+    def edit(data):
+        for dev in data["mmWaveDevices"]:
+            dev["rfConfig"]["rlProfiles"][0]["rlProfileCfg_t"]["rxGain_dB"] = "48 dB"
+
+    _edit_json(d / "cap" / "cap.mmwave.json", edit)
+    return m
+
+
 # ----------------------------------------------------------------------------- MulDar cases
 
 
@@ -372,6 +400,18 @@ def _edit_configs(d: Path, fn: Callable[[dict], None]) -> None:
 def muldar_missing_radar_file(d):
     m = muldar(d)
     (d / "rec" / "radar_1.bin").unlink()
+    return m
+
+
+def muldar_slope_in_mmwave_studio_units(d):
+    m = muldar(d)
+    _edit_configs(d, lambda c: c["ramp_cfg"].update(slope=38.816929))  # MHz/us, not Hz/s
+    return m
+
+
+def muldar_sample_rate_in_ksps(d):
+    m = muldar(d)
+    _edit_configs(d, lambda c: c["ramp_cfg"].update(Fs=2150))
     return m
 
 
@@ -892,6 +932,12 @@ CORPUS: list[Case] = [
     Case(cascade_no_mmwave_json, ("capture folder 'cap' holds 0 '*.mmwave.json' files",)),
     Case(cascade_numframes_below_recorded, ("'cap.mmwave.json' numFrames is 1", "oversized")),
     Case(cascade_bad_option, ("option skip_first_frame is 'yes'",)),
+    Case(cascade_beam_angle_out_of_range, ("option beam_azimuth_deg holds 120.0", "within [-90, 90]")),
+    Case(cascade_beam_angle_not_a_number, ("option beam_azimuth_deg holds 'zero'", "in degrees")),
+    Case(cascade_rx_gain_not_a_number, ("rxGain_dB is '48 dB'", "a hex string such as '0x30'")),
+    Case(muldar_slope_in_mmwave_studio_units, ("ramp_cfg.slope = 38.816929 is not a plausible value in Hz/s",
+                                               "38.8 MHz/us is 3.88e13")),
+    Case(muldar_sample_rate_in_ksps, ("ramp_cfg.Fs = 2150 is not a plausible value in Hz", "2150 ksps is 2.15e6")),
     # MulDar
     Case(muldar_missing_radar_file, ("radar_1.bin is missing", "idx 1 ('b')")),
     Case(muldar_num_config_inconsistent, ("num_config = 2", "radar idx 1 transmits in slots 2, 3")),
