@@ -216,6 +216,13 @@ class Store:
         except OSError:
             return None
 
+    def missing_cells(self, name: str) -> list[str]:
+        """Cells the experiment's manifest lays out that are not ingested yet (an ingest killed midway)."""
+        self.require(name)
+        planned = self.loc.read_json("ledger", name, "layout.json").get("cells", [])
+        done = set(self.ledger(name))
+        return [c for c in planned if c not in done]
+
     def ledger(self, name: str) -> dict[str, dict]:
         """Ledger entries of the ingested cells, by cell key."""
         out = {}

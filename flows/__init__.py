@@ -16,3 +16,6 @@ def prefect_offline_defaults() -> None:
     os.environ.setdefault("PREFECT_LOGGING_LEVEL", "WARNING")
     if not os.environ.get("PREFECT_API_URL"):
         os.environ.setdefault("PREFECT_SERVER_EPHEMERAL_ENABLED", "true")
+    home = os.environ.get("PREFECT_HOME")
+    if home:  # Prefect creates its home without parents: PREFECT_HOME=.cache/prefect in a fresh clone failed
+        os.makedirs(os.path.expanduser(home), exist_ok=True)

@@ -29,6 +29,25 @@ def run_flow(store_url: str, alg: str, units: list[dict], params: dict, sweep_id
     return [f.result() for f in futures]
 
 
+def check_scheduler(address: str, timeout_s: float = 10.0) -> None:
+    """Fail with one line (before any flow starts) when no dask scheduler answers at ``address``."""
+    import logging
+
+    from distributed import Client
+
+    quiet = logging.getLogger("distributed")
+    level = quiet.level
+    quiet.setLevel(logging.CRITICAL)
+    try:
+        with Client(address, timeout=timeout_s):
+            pass
+    except (OSError, TimeoutError) as e:
+        raise ValueError(f"--scheduler {address}: no dask scheduler answers there within {timeout_s:g} s "
+                         f"({type(e).__name__}); start one (`dask scheduler`) or leave --scheduler out") from None
+    finally:
+        quiet.setLevel(level)
+
+
 def task_runner(scheduler: str | None):
     if scheduler:
         from prefect_dask import DaskTaskRunner
@@ -56,6 +75,8 @@ def run_algorithm(
     """
     resolve_params(alg, params)
     units = plan_units(Store(store_url), alg, experiment, trials)
+    if scheduler:
+        check_scheduler(scheduler)
     if on_start is not None:
         on_start(len(units))
     f = run_flow.with_options(task_runner=task_runner(scheduler), flow_run_name=f"{alg}-{experiment}")
@@ -98,6 +119,6 @@ def serve_sweep(spec_path: str, store_url: str, *, cron: str | None = None, inte
         cron=cron,
         interval=interval,
         parameters={"spec_path": str(Path(spec_path).resolve()), "store_url": store_url, "scheduler": scheduler},
-        pause_on_shutdown=False,
+        pause_on_shutdown=True,  # stopped serving = no schedule: the server must not queue Late runs for later
         limit=1,  # one sweep run at a time; a late run resumes what the previous one left
     )

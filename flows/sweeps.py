@@ -5,10 +5,10 @@ A sweep spec (YAML, validated by :class:`SweepSpec`)::
     sweep_id: hydra-grid                 # [a-z][a-z0-9_-]*; results partition
     algorithm: hydra                     # hydra | mpl | muldar
     experiments:
-      - name: hydra-s1-two-humans        # already in the catalog
+      - name: hydra-fig9                 # already in the catalog (radarflow ingest ...)
       - scenario: hydra-fig12-setup1     # simulated into the store on demand,
         seeds: [0, 1, 2]                 #   cached by (scenario, seed, set)
-        set: {rows: "2"}
+        set: {chirps: "2"}               #   radarflow simulate --list: each scenario's options
         params: {cap: 4}                 # optional: parameters for this entry only
                                          #   (override the sweep's params and grid)
     params: {method: fast}               # fixed parameters
@@ -16,6 +16,8 @@ A sweep spec (YAML, validated by :class:`SweepSpec`)::
       product: {cap: [4, 6]}             # every combination
       zip: {}                            # lists walked together
     repeats: 1
+
+A ready-to-run example is ``docs/sweeps/hydra-cap.yaml``.
 
 Execution: every (experiment, unit, parameter set) is one Prefect task
 running on a dask.distributed cluster through prefect-dask: an existing one
@@ -117,9 +119,34 @@ def load_spec(path: str | Path) -> SweepSpec:
             msgs.append(f"{loc}: {err['msg']}")
         raise ValueError(f"{p}: " + "; ".join(msgs)) from None
     for ps in spec.param_sets():
-        for ref in spec.experiments:
-            resolve_params(spec.algorithm, {**ps, **ref.params})
+        for i, ref in enumerate(spec.experiments):
+            try:
+                resolve_params(spec.algorithm, {**ps, **ref.params})
+            except ValueError as e:  # name the spec's fields, not the CLI's --param
+                where = f"experiments[{i}].params / params / grid" if ref.params else "params / grid"
+                raise ValueError(f"{p}: {where}: {str(e).removeprefix('--param').lstrip(': ')}") from None
     return spec
+
+
+def preflight(store: Store, spec: SweepSpec, path: str | Path) -> None:
+    """Check what ``plan`` needs before any cluster or flow starts: catalog names exist, scenarios and
+    their ``set`` options are known and their scene files parse (so a bad spec is one line, not a
+    traceback from inside the flow)."""
+    from radarflow.flows.simulate import resolve_files
+    from radarflow.ops.scenarios import check_overrides, load_all
+
+    scenarios = load_all()
+    for i, ref in enumerate(spec.experiments):
+        try:
+            if ref.name is not None:
+                store.require(ref.name)
+                continue
+            if ref.scenario not in scenarios:
+                raise ValueError(f"unknown scenario {ref.scenario!r}; valid: {', '.join(sorted(scenarios))}")
+            check_overrides(scenarios[ref.scenario], dict(ref.set))
+            resolve_files(scenarios[ref.scenario], dict(ref.set))
+        except (ValueError, OSError) as e:
+            raise ValueError(f"{path}: experiments[{i}]: {e}") from None
 
 
 def scenario_experiment_name(ref: ExperimentRef, seed: int) -> str:
@@ -143,15 +170,25 @@ def materialize(store: Store, ref: ExperimentRef) -> list[str]:
     names = []
     for seed in ref.seeds:
         name = scenario_experiment_name(ref, seed)
-        if not store.has(name):
+        if not store.has(name) or store.missing_cells(name):  # new, or an ingest killed midway: finish it
             raw = Path(store.loc.path("raw", name)) if store.loc.is_local else Path(".cache/raw") / name
-            manifest = simulate(ref.scenario, raw, seed=seed, overrides=dict(ref.set))
-            data = yaml.safe_load(Path(manifest).read_text())
-            data["experiment"] = name
-            Path(manifest).write_text(yaml.safe_dump(data, sort_keys=False))
-            store.ingest(manifest)
+            manifest = raw / "experiment.yaml"
+            if not _renamed_manifest(manifest, name):  # absent, or a simulation killed before its manifest
+                manifest = simulate(ref.scenario, raw, seed=seed, overrides=dict(ref.set))
+                data = yaml.safe_load(Path(manifest).read_text())
+                data["experiment"] = name
+                Path(manifest).write_text(yaml.safe_dump(data, sort_keys=False))
+            store.ingest(manifest)  # resumes: completed cells are not redone
         names.append(name)
     return names
+
+
+def _renamed_manifest(path: Path, name: str) -> bool:
+    """Whether ``path`` is a finished simulation's manifest already renamed to ``name``."""
+    try:
+        return yaml.safe_load(path.read_text()).get("experiment") == name
+    except (OSError, yaml.YAMLError, AttributeError):
+        return False
 
 
 def plan(store: Store, spec: SweepSpec) -> list[dict]:
@@ -182,6 +219,17 @@ def _record(store: Store, spec: SweepSpec, jobs: list[dict], status: str, summar
         "sweeps",
         f"{spec.sweep_id}.json",
     )
+
+
+def mark_interrupted(spec_path: str | Path, store_url: str) -> None:
+    """Set ``results/sweeps/<sweep_id>.json`` to status ``interrupted`` (a stopped ``sweep run``)."""
+    spec = load_spec(spec_path)
+    loc = Store(store_url).loc
+    parts = ("results", "sweeps", f"{spec.sweep_id}.json")
+    if loc.exists(*parts):
+        rec = loc.read_json(*parts)
+        rec["status"] = "interrupted"
+        loc.write_json(rec, *parts)
 
 
 def sweep_task_fn(store_url: str, alg: str, job: dict, sweep_id: str, resume: bool) -> dict:
@@ -245,6 +293,24 @@ def _shared_api_env() -> dict[str, str]:
     return {"PREFECT_API_URL": server.api_url}
 
 
+LOOPBACK_HTTP = "127.0.0.1:0"  # the LocalCluster's HTTP servers: loopback, any free port
+
+
+def local_cluster(processes: bool = True):
+    """The sweep's own LocalCluster: 2 single-threaded workers, every socket on loopback.
+
+    The scheduler and the workers always run an HTTP server (/health, /json; the dashboard too
+    when bokeh is installed): ``dashboard_address=None`` still binds it, on 0.0.0.0:8787 for the
+    in-process cluster, so each is bound to a free loopback port.  ``env`` (set by each worker's
+    nanny) exists for worker processes only.
+    """
+    from distributed import LocalCluster
+
+    return LocalCluster(n_workers=2, threads_per_worker=1, processes=processes, dashboard_address=LOOPBACK_HTTP,
+                        worker_dashboard_address=LOOPBACK_HTTP, silence_logs=logging.WARNING,
+                        **({"env": _shared_api_env()} if processes else {}))
+
+
 def run_sweep(spec_path: str | Path, store_url: str, *, scheduler: str | None = None, resume: bool = True,
               progress: bool = True, processes: bool = True) -> dict:
     """Run a sweep once: validate, start (or join) a dask cluster, run the Prefect flow.
@@ -254,16 +320,16 @@ def run_sweep(spec_path: str | Path, store_url: str, *, scheduler: str | None = 
     """
     from prefect_dask import DaskTaskRunner
 
-    from radarflow.flows.engine import sweep_flow
+    from radarflow.flows.engine import check_scheduler, sweep_flow
 
-    load_spec(spec_path)  # bad specs fail before any cluster starts
+    spec = load_spec(spec_path)
+    preflight(Store(store_url), spec, spec_path)  # bad specs fail before any cluster starts
+    plan(Store(store_url), spec)  # simulates what it needs; a unit that cannot run fails here, in one line
+    if scheduler is not None:
+        check_scheduler(scheduler)
     cluster = None
     if scheduler is None:
-        from distributed import LocalCluster
-
-        # env (set by each worker's nanny) exists for worker processes only
-        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=processes, dashboard_address=None,
-                               silence_logs=logging.WARNING, **({"env": _shared_api_env()} if processes else {}))
+        cluster = local_cluster(processes)
         scheduler = cluster.scheduler_address
     try:
         f = sweep_flow.with_options(task_runner=DaskTaskRunner(address=scheduler))

@@ -30,3 +30,4 @@ def test_notebook_executes(name, tmp_path, monkeypatch):
     assert not [o for o in outputs if o.get("output_type") == "error"]
     assert any("mpl" in str(o.get("data", {}).get("text/plain", "")) for o in outputs)
     assert any("parameters that vary within a sweep: explain" in o.get("text", "") for o in outputs)
+    assert any("image/png" in o.get("data", {}) for o in outputs)  # the CDF figure is shown

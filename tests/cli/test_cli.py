@@ -182,3 +182,29 @@ def test_run_list_params_prints_every_parameter_with_its_default():
     assert r.exit_code == 0 and "\ncap=6\n" in r.stdout and 'method="fast"' in r.stdout
     r = runner.invoke(app, ["run", "hydra"])
     assert r.exit_code == 2 and "give --experiment NAME" in r.stderr
+
+
+def test_prefect_home_with_missing_parents_is_created(tmp_path, monkeypatch):
+    """``make demo`` in a fresh clone sets PREFECT_HOME=.cache/prefect, whose parent does not exist yet;
+    Prefect creates its home without parents and its ephemeral server then failed to start."""
+    from radarflow.flows import prefect_offline_defaults
+
+    home = tmp_path / "fresh-clone" / ".cache" / "prefect"
+    monkeypatch.setenv("PREFECT_HOME", str(home))
+    prefect_offline_defaults()
+    assert home.is_dir()
+
+
+def test_a_bad_cron_and_a_taken_port_are_one_line_each(tmp_path):
+    import socket
+
+    r = runner.invoke(app, ["sweep", "schedule", str(tmp_path / "s.yaml"), "--cron", "every night"])
+    assert r.exit_code == 2 and r.stderr.strip() == (
+        "radarflow: error: --cron 'every night' is not a cron expression; give 5 fields, minute hour day month "
+        "weekday, e.g. '0 2 * * *' (nightly at 02:00)")
+    with socket.socket() as held:
+        held.bind(("127.0.0.1", 0))
+        held.listen()
+        port = held.getsockname()[1]
+        r = runner.invoke(app, ["server", "start", "--port", str(port)])
+    assert r.exit_code == 2 and f"cannot listen on 127.0.0.1:{port}" in r.stderr and "--port" in r.stderr

@@ -46,8 +46,40 @@ def test_spec_errors_name_fields(tmp_path):
     msg = str(e.value)
     assert "sweep_id" in msg and "algorithm" in msg and "experiments" in msg
     p.write_text(yaml.safe_dump({"sweep_id": "ok", "algorithm": "mpl", "experiments": [{"name": "x"}], "grid": {"product": {"nope": [1]}}}))
-    with pytest.raises(ValueError, match="--param nope"):
+    with pytest.raises(ValueError, match=r"bad.yaml: params / grid: nope: .*valid parameters: ") as e:
         load_spec(p)
+    assert "--param" not in str(e.value)
+
+
+@pytest.mark.parametrize("ref, match", [
+    ({"name": "no-such"}, r"experiments\[0\]: no experiment 'no-such' in store"),
+    ({"scenario": "hydra-fig99"}, r"experiments\[0\]: unknown scenario 'hydra-fig99'; valid: "),
+    ({"scenario": "hydra-fig12-setup1", "set": {"rows": "2"}}, r"experiments\[0\]: scenario 'hydra-fig12-setup1' has no option 'rows'"),
+    ({"scenario": "hydra-scene", "set": {"scene": "missing.yaml"}}, r"experiments\[0\]: .*missing.yaml"),
+])
+def test_a_bad_experiment_reference_is_one_line_before_any_cluster_starts(tmp_path, ref, match):
+    """`sweep run` checks catalog names, scenarios and their options before the flow starts, so the user
+    gets the one line, not a traceback from inside the Prefect flow."""
+    from typer.testing import CliRunner
+
+    from radarflow.cli.main import app
+
+    p = tmp_path / "s.yaml"
+    p.write_text(yaml.safe_dump({"sweep_id": "pre", "algorithm": "hydra", "experiments": [ref]}))
+    r = CliRunner().invoke(app, ["sweep", "run", str(p), "--store", str(tmp_path / "store")])
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert r.exit_code == 2 and len(lines) == 1, r.output
+    assert __import__("re").search(match, lines[0]), lines[0]
+    assert not (tmp_path / "store" / "experiments").exists()
+
+
+def test_the_shipped_example_sweep_is_valid():
+    from radarflow.flows.sweeps import preflight
+
+    path = Path(__file__).parents[2] / "docs" / "sweeps" / "hydra-cap.yaml"
+    spec = load_spec(path)
+    preflight(Store("memory://unused"), spec, path)
+    assert len(spec.param_sets()) == 4 and spec.experiments[0].scenario == "hydra-fig9"
 
 
 def test_experiment_params_override_for_that_entry_only(uwb_store, tmp_path):
@@ -187,3 +219,42 @@ def _wait_completed_run(api, env, timeout):
             pass
         time.sleep(2)
     return None
+
+
+def test_a_scenario_whose_ingest_was_killed_is_finished_by_the_next_sweep(tmp_path):
+    """SIGKILL during the on-demand ingest left the experiment listed with no captured cell, and every
+    re-run of the sweep then failed; now the next ``plan`` finishes the ingest (and only that)."""
+    from radarflow.flows.sweeps import ExperimentRef, SweepSpec, materialize
+
+    store = str(tmp_path / "store")
+    ref = {"scenario": "ttw-los", "set": {"positions": "3", "rotation": "false"}}
+    code = ("import sys; from radarflow.catalog.store import Store; from radarflow.flows.sweeps import ExperimentRef, "
+            f"materialize; materialize(Store({store!r}), ExperimentRef(**{ref!r}))")
+    env = {**os.environ, "RADARFLOW_FAULT": "cell-captured:*"}  # killed right after the first cell's ledger entry
+    r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
+    assert r.returncode == -signal.SIGKILL, r.stderr
+    s = Store(store)
+    (name,) = s.experiments()
+    assert s.missing_cells(name)  # listed, but incomplete
+    assert materialize(s, ExperimentRef(**ref)) == [name]
+    assert s.missing_cells(name) == []
+    spec = SweepSpec(sweep_id="resume", algorithm="mpl", experiments=[ExperimentRef(**ref)])
+    assert plan(s, spec)  # units to run, not "no captured cell"
+
+
+def test_a_unit_that_cannot_run_and_a_dead_scheduler_are_one_line_each(uwb_store, tmp_path):
+    """Both were found inside the flow, after Prefect had started: a traceback and then the line."""
+    from typer.testing import CliRunner
+
+    from radarflow.cli.main import app
+
+    p = tmp_path / "kind.yaml"
+    p.write_text(yaml.safe_dump({"sweep_id": "kind", "algorithm": "hydra", "experiments": [{"name": "flow-uwb"}]}))
+    r = CliRunner().invoke(app, ["sweep", "run", str(p), "--store", uwb_store])
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert r.exit_code == 2 and lines == ["radarflow: error: hydra needs a fmcw experiment; 'flow-uwb' is 'uwb'"], r.output
+    good = _spec(tmp_path, name="dead")
+    for args in (["sweep", "run", str(good)], ["run", "mpl", "--experiment", "flow-uwb"]):
+        r = CliRunner().invoke(app, [*args, "--store", uwb_store, "--scheduler", "tcp://127.0.0.1:1"])
+        lines = [ln for ln in r.stderr.splitlines() if ln.strip() and not ln.startswith("running ")]
+        assert r.exit_code == 2 and len(lines) == 1 and "--scheduler tcp://127.0.0.1:1: no dask scheduler answers" in lines[0], r.output

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import ast
 import importlib
+import os
 import re
 import tomllib
 from pathlib import Path
@@ -291,13 +292,23 @@ def test_prefect_server_defaults_to_loopback():
     assert cmd_sweep.DEFAULT_API.startswith("http://127.0.0.1:")
 
 
-def test_sweep_cluster_starts_no_dashboard():
-    src = (ROOT / "flows" / "sweeps.py").read_text()
-    calls = [n for n in ast.walk(ast.parse(src)) if isinstance(n, ast.Call) and _dotted(n.func) == "LocalCluster"]
-    assert calls, "flows/sweeps.py no longer starts a LocalCluster: update this test"
-    for c in calls:
-        kw = {k.arg: k.value for k in c.keywords}
-        assert isinstance(kw.get("dashboard_address"), ast.Constant) and kw["dashboard_address"].value is None
+@pytest.mark.parametrize("processes", [False, True])
+def test_the_sweeps_own_cluster_listens_on_loopback_only(processes):
+    """Every listening socket of the sweep's LocalCluster (scheduler, workers, their HTTP servers) is on
+    127.0.0.1: with ``dashboard_address=None`` the in-process cluster had bound 0.0.0.0:8787."""
+    import psutil
+
+    from radarflow.flows.sweeps import local_cluster
+
+    before = {c.laddr for c in psutil.net_connections("inet") if c.status == psutil.CONN_LISTEN}
+    cluster = local_cluster(processes)
+    try:
+        pids = {os.getpid()} | {p.pid for p in psutil.Process().children(recursive=True)}
+        new = [c.laddr for c in psutil.net_connections("inet")
+               if c.status == psutil.CONN_LISTEN and c.pid in pids and c.laddr not in before]
+    finally:
+        cluster.close()
+    assert len(new) >= 3 and all(a.ip == "127.0.0.1" for a in new), new
 
 
 def test_results_query_reach_matches_the_docs(tmp_path, cli):
