@@ -92,7 +92,7 @@ def test_experiment_params_override_for_that_entry_only(uwb_store, tmp_path):
     assert per == {(0.07, 1.2), (0.05, None)}
     p.write_text(yaml.safe_dump({"sweep_id": "per", "algorithm": "mpl",
                                  "experiments": [{"name": "flow-uwb", "params": {"nope": 1}}]}))
-    with pytest.raises(ValueError, match="--param nope"):
+    with pytest.raises(ValueError, match=r"per.yaml: experiments\[0\].params / params / grid: nope: "):
         load_spec(p)
 
 
