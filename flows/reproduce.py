@@ -524,5 +524,6 @@ def format_table(out: dict) -> str:
     lines = [f"{out['algorithm']} reproduction ({'quick' if out['quick'] else 'full'}; sweep {out['sweep_id']})"]
     for r in out["rows"]:
         lo, hi = r["ci95"]
-        lines.append(f"  {r['quantity']:<58} {r['value']:>9.4g}  [{lo:.4g}, {hi:.4g}] {r['unit']:<2}  paper: {r['paper']}")
+        paper = f"  paper: {r['paper']}" if r["paper"] else ""
+        lines.append(f"  {r['quantity']:<58} {r['value']:>9.4g}  [{lo:.4g}, {hi:.4g}] {r['unit']:<2}{paper}".rstrip())
     return "\n".join(lines)
