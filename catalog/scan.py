@@ -284,8 +284,28 @@ class _Draft:
         comments = []
         if not f.info["mmwave_json"]:
             comments.append("no .mmwave.json next to the data files; the ti-cascade reader needs it")
-        comments.append("TX-beamforming captures need beam_azimuth_deg (one per steering burst)")
+            comments.append("TX-beamforming captures need beam_azimuth_deg (one per steering burst)")
+        else:
+            n_beams = _cascade_beam_bursts(self.root / f.path / f.info["mmwave_json"][0])
+            if n_beams:  # the files hold the bursts but not the phase-shifter angles
+                options["beam_azimuth_deg"] = Fill(
+                    f"the {n_beams} steering angles in degrees, one per burst in burst order, e.g. "
+                    f"[{', '.join(['...'] * min(n_beams, 3))}] (the files do not hold them)")
         self.capture(f, "cascade", 0, options, comments)
+
+
+def _cascade_beam_bursts(mmwave: Path) -> int:
+    """The number of TX configurations of a TX-beamforming cascade capture (several TX per chirp), else 0."""
+    from radarflow.catalog.formats.ti_json import read_mmwave_json, tx_config_table
+
+    try:
+        cfg = read_mmwave_json(mmwave)
+        tabs = [tx_config_table(d, mmwave) for d in cfg.devices]
+    except FormatError:
+        return 0  # the reader reports it on ingest
+    n_txc = cfg.devices[0].frame.n_tx_config
+    per_config = [sum(bin(t.chirps[c].tx_enable & 0x7).count("1") for t in tabs) for c in range(n_txc)]
+    return n_txc if any(n > 1 for n in per_config) else 0
 
 
 def _number_fills(d: _Draft) -> list[str]:

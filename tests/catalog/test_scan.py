@@ -225,3 +225,26 @@ def test_muldar_draft_ingests_and_reads_back_exactly(tmp_path):
     for k in range(3):
         np.testing.assert_array_equal(ds.iq.values[k, 0, 0, 0], iq[k].astype(np.complex64))
     np.testing.assert_array_equal(ds.pose_xy.values[:, 0], [[0.7, 0.3], [0.0, 0.0], [-0.7, 0.3]])
+
+
+def test_a_beamforming_cascade_capture_gets_a_gap_for_its_beam_angles(tmp_path):
+    """The cascade files hold the steering bursts but not the phase-shifter angles: the draft asks for
+    them (one FILL_ME), a TDM capture gets none, and the filled manifest probes."""
+    from radarflow.catalog.formats.cascade import write_cascade
+
+    chirp = ChirpParams(77e9, 30e12, 10e6, 6e-6, 100e-6, 60e-6, 0.04)
+    rng = np.random.default_rng(3)
+    root = tmp_path / "casc"
+    iq = rng.integers(-50, 50, (3, 2, 1, 16, 8)) + 0j
+    write_cascade(root / "bf", iq, chirp=chirp, mode="beamforming", beam_azimuth_deg=[-20.0, 0.0, 20.0])
+    write_cascade(root / "tdm", iq, chirp=chirp)
+    text, gaps = draft_manifest(root)
+    data = yaml.safe_load(text)
+    assert [c["path"] for c in data["captures"]] == ["bf", "tdm"]
+    assert [g.split(":")[0] for g in gaps] == ["radars[0].poses[0]", "captures[0].options.beam_azimuth_deg"]
+    assert "the 3 steering angles in degrees, one per burst" in gaps[1]
+    filled = fill(text, {"radars[0].poses[0]": "{x: 0, y: 0, yaw_deg: 90}",
+                         "captures[0].options.beam_azimuth_deg": "[-20.0, 0.0, 20.0]"})
+    (root / "experiment.yaml").write_text(filled)
+    m, parts = _probe_all(root / "experiment.yaml")
+    assert list(parts[0].beam_azimuth_deg) == [-20.0, 0.0, 20.0] and parts[1].beam_azimuth_deg is None
