@@ -486,6 +486,19 @@ class Store:
             raise StoreError(f"experiment {name!r} has no product {algorithm}/{run_key}{known}")
         return xr.open_zarr(self.loc.zarr_store(*path, read_only=True), consolidated=False, zarr_format=3)
 
+    def find_product(self, name: str, algorithm: str, run_key: str) -> tuple[str, xr.Dataset] | None:
+        """The product holding run ``run_key`` (its own key, or any variant's in its ``run_keys`` attr)."""
+        base = ("experiments", name, "products", algorithm)
+        keys = [k for k in self.loc.listdir(*base) if k != "zarr.json"] if self.loc.exists(*base) else []
+        for key in sorted(keys, key=lambda k: k != run_key):  # a primary variant's key is the folder name
+            try:
+                prod = self.open_product(name, algorithm, key)
+            except ValueError:
+                continue
+            if key == run_key or run_key in json.loads(prod.attrs.get("run_keys", "{}")).values():
+                return key, prod
+        return None
+
 
 def open_experiment(name: str, store: str | os.PathLike | None = None) -> xr.Dataset:
     """Open experiment ``name`` of the store at ``store`` as a lazy Dataset."""

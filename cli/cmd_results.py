@@ -38,16 +38,10 @@ def _cells_read(store, info: dict) -> list[str]:
     """The store cells a run read (its product's ``unit``: cells + background), else the trial's cells."""
     import json
 
-    base = ("experiments", info["experiment"], "products", info["algorithm"])
-    keys = store.loc.listdir(*base) if store.loc.exists(*base) else []
-    for key in sorted(keys, key=lambda k: k != info["run_key"]):  # the primary variant's own product first
-        try:
-            prod = store.open_product(info["experiment"], info["algorithm"], key)
-        except ValueError:
-            continue
-        if info["run_key"] in json.loads(prod.attrs.get("run_keys", "{}")).values():
-            unit = json.loads(prod.attrs.get("unit", "{}"))
-            return list(unit.get("cells", [])) + list(unit.get("background", []))
+    found = store.find_product(info["experiment"], info["algorithm"], info["run_key"])
+    if found is not None:
+        unit = json.loads(found[1].attrs.get("unit", "{}"))
+        return list(unit.get("cells", [])) + list(unit.get("background", []))
     return sorted(k for k in store.ledger(info["experiment"]) if k.endswith("__" + info["trial"]))
 
 

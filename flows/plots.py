@@ -167,11 +167,11 @@ def plot_product(store: Store, algorithm: str, experiment: str, out: Path, *, tr
     ds = store.open(experiment)
     products = _products_for(store, experiment, algorithm, trial)
     if run_key is not None:
-        picked = [(k, p) for k, p in products if run_key == k or run_key in json.loads(p.attrs.get("run_keys", "{}")).values()]
-        if not picked:
+        found = store.find_product(experiment, algorithm, run_key)
+        if found is None:
             raise ValueError(f"no {algorithm} product of experiment {experiment!r} has run key {run_key!r}; its run keys: "
                              + ", ".join(k for k, _ in products))
-        products = picked
+        products = [found]
     out.mkdir(parents=True, exist_ok=True)
     paths = []
     for key, prod in products:

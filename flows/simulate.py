@@ -96,6 +96,18 @@ def write_capture(cap: SimulatedCapture, out: Path) -> list[Path]:
                      f"muldar, xethru-datafloat, xethru-baseband-iq")
 
 
+def check_scenario(name: str, overrides: dict[str, str] | None = None) -> tuple[Scenario, dict[str, Any]]:
+    """The scenario ``name`` and its overrides with scene files parsed; ``ValueError`` for an unknown
+    scenario or option, or a bad scene file (nothing is simulated: sweeps check their specs with it)."""
+    scenarios = load_all()
+    if name not in scenarios:
+        raise ValueError(f"unknown scenario {name!r}; valid: {', '.join(sorted(scenarios))}")
+    scenario = scenarios[name]
+    overrides = dict(overrides or {})
+    check_overrides(scenario, overrides)
+    return scenario, resolve_files(scenario, overrides)
+
+
 def simulate(name: str, out: Path, *, seed: int = 0, overrides: dict[str, str] | None = None) -> Path:
     """Simulate scenario ``name`` into folder ``out``; returns the path of its ``experiment.yaml``.
 
@@ -111,13 +123,8 @@ def simulate(name: str, out: Path, *, seed: int = 0, overrides: dict[str, str] |
     overrides : dict, optional
         ``--set key=value`` pairs; unknown keys raise ``ValueError`` listing the valid ones.
     """
-    scenarios = load_all()
-    if name not in scenarios:
-        raise ValueError(f"unknown scenario {name!r}; valid: {', '.join(sorted(scenarios))}")
-    scenario = scenarios[name]
-    overrides = dict(overrides or {})
-    check_overrides(scenario, overrides)
-    exp = scenario.fn(int(seed), resolve_files(scenario, overrides))
+    scenario, resolved = check_scenario(name, overrides)
+    exp = scenario.fn(int(seed), resolved)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     parse_manifest(exp.manifest, base=out)  # refuse before writing anything

@@ -132,19 +132,14 @@ def preflight(store: Store, spec: SweepSpec, path: str | Path) -> None:
     """Check what ``plan`` needs before any cluster or flow starts: catalog names exist, scenarios and
     their ``set`` options are known and their scene files parse (so a bad spec is one line, not a
     traceback from inside the flow)."""
-    from radarflow.flows.simulate import resolve_files
-    from radarflow.ops.scenarios import check_overrides, load_all
+    from radarflow.flows.simulate import check_scenario
 
-    scenarios = load_all()
     for i, ref in enumerate(spec.experiments):
         try:
             if ref.name is not None:
                 store.require(ref.name)
-                continue
-            if ref.scenario not in scenarios:
-                raise ValueError(f"unknown scenario {ref.scenario!r}; valid: {', '.join(sorted(scenarios))}")
-            check_overrides(scenarios[ref.scenario], dict(ref.set))
-            resolve_files(scenarios[ref.scenario], dict(ref.set))
+            else:
+                check_scenario(ref.scenario, dict(ref.set))
         except (ValueError, OSError) as e:
             raise ValueError(f"{path}: experiments[{i}]: {e}") from None
 
@@ -324,7 +319,9 @@ def run_sweep(spec_path: str | Path, store_url: str, *, scheduler: str | None = 
 
     spec = load_spec(spec_path)
     preflight(Store(store_url), spec, spec_path)  # bad specs fail before any cluster starts
-    plan(Store(store_url), spec)  # simulates what it needs; a unit that cannot run fails here, in one line
+    # simulates what it needs, so a unit that cannot run fails here, in one line; the flow's own plan
+    # (also what scheduled runs use) then finds every experiment cached and only lists the units
+    plan(Store(store_url), spec)
     if scheduler is not None:
         check_scheduler(scheduler)
     cluster = None
