@@ -15,6 +15,7 @@ from prefect import flow, task
 from prefect.task_runners import ThreadPoolTaskRunner
 
 from radarflow.catalog.store import Store
+from radarflow.flows.reaper import watch_children
 from radarflow.flows.runs import Unit, plan_units, resolve_params, run_unit
 
 
@@ -77,6 +78,7 @@ def run_algorithm(
     units = plan_units(Store(store_url), alg, experiment, trials)
     if scheduler:
         check_scheduler(scheduler)
+    watch_children()  # a `kill -9` of this process must not leave the ephemeral Prefect server running
     if on_start is not None:
         on_start(len(units))
     f = run_flow.with_options(task_runner=task_runner(scheduler), flow_run_name=f"{alg}-{experiment}")
@@ -114,6 +116,7 @@ def serve_sweep(spec_path: str, store_url: str, *, cron: str | None = None, inte
     from radarflow.flows.sweeps import load_spec
 
     spec = load_spec(spec_path)
+    watch_children()
     scheduled_sweep.serve(
         name=spec.sweep_id,
         cron=cron,

@@ -34,6 +34,7 @@ import hashlib
 import itertools
 import json
 import logging
+import os
 import sys
 from dataclasses import asdict
 from pathlib import Path
@@ -301,6 +302,14 @@ def local_cluster(processes: bool = True):
     """
     from distributed import LocalCluster
 
+    if processes:
+        # a Ctrl-C ends the workers before they free their semaphores; the multiprocessing resource tracker
+        # (started with the first worker, inheriting this environment) then frees them when the CLI exits,
+        # and said so in a two-line UserWarning after the one-line "interrupted" message.  It is a notice
+        # of clean-up done, not a fault, so that one message is filtered out (other warnings still show).
+        quiet = "ignore:resource_tracker:UserWarning"
+        if quiet not in os.environ.get("PYTHONWARNINGS", ""):
+            os.environ["PYTHONWARNINGS"] = ",".join(filter(None, [os.environ.get("PYTHONWARNINGS"), quiet]))
     return LocalCluster(n_workers=2, threads_per_worker=1, processes=processes, dashboard_address=LOOPBACK_HTTP,
                         worker_dashboard_address=LOOPBACK_HTTP, silence_logs=logging.WARNING,
                         **({"env": _shared_api_env()} if processes else {}))
@@ -316,6 +325,7 @@ def run_sweep(spec_path: str | Path, store_url: str, *, scheduler: str | None = 
     from prefect_dask import DaskTaskRunner
 
     from radarflow.flows.engine import check_scheduler, sweep_flow
+    from radarflow.flows.reaper import watch_children
 
     spec = load_spec(spec_path)
     preflight(Store(store_url), spec, spec_path)  # bad specs fail before any cluster starts
@@ -324,6 +334,7 @@ def run_sweep(spec_path: str | Path, store_url: str, *, scheduler: str | None = 
     plan(Store(store_url), spec)
     if scheduler is not None:
         check_scheduler(scheduler)
+    watch_children()  # a `kill -9` of this process must not leave the ephemeral Prefect server running
     cluster = None
     if scheduler is None:
         cluster = local_cluster(processes)

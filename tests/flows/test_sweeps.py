@@ -1,3 +1,4 @@
+import contextlib
 import json
 import os
 import signal
@@ -6,6 +7,7 @@ import sys
 import time
 from pathlib import Path
 
+import psutil
 import pytest
 import yaml
 
@@ -124,8 +126,14 @@ def test_sigkilled_sweep_rerun_matches_uninterrupted(uwb_store, tmp_path):
     deadline = time.time() + 240
     while time.time() < deadline and len(list(metrics_dir.rglob("*.parquet"))) < 3:
         time.sleep(0.2)
-    os.killpg(proc.pid, signal.SIGKILL)  # the CLI process and its dask workers
+    helpers = psutil.Process(proc.pid).children(recursive=True)  # dask workers, the ephemeral Prefect server
+    assert any("uvicorn" in " ".join(c.cmdline()) for c in helpers)
+    os.kill(proc.pid, signal.SIGKILL)  # the CLI process only, as `kill -9 PID` or the OOM killer does
     proc.wait()
+    _, alive = psutil.wait_procs(helpers, timeout=30)
+    with contextlib.suppress(ProcessLookupError):
+        os.killpg(proc.pid, signal.SIGKILL)  # clean up before asserting
+    assert not alive, [" ".join(c.cmdline())[:80] for c in alive]  # flows/reaper.py stopped every one
     partial = len(list(metrics_dir.rglob("*.parquet")))
     assert 0 < partial < 16, partial
     out = run_sweep(p, uwb_store, progress=False)
@@ -140,6 +148,31 @@ def test_sigkilled_sweep_rerun_matches_uninterrupted(uwb_store, tmp_path):
     shutil.copytree(uwb_store, clean, ignore=shutil.ignore_patterns("results"))
     run_sweep(p, str(clean), progress=False)
     assert _rows(str(clean)) == rows
+
+
+def test_ctrl_c_stops_a_sweep_at_once_with_one_line(uwb_store, tmp_path):
+    p = _spec(tmp_path, name="stopped")
+    proc = subprocess.Popen([RADARFLOW, "sweep", "run", str(p), "--store", uwb_store], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    metrics_dir = Path(uwb_store) / "results" / "metrics" / "sweep_id=stopped"
+    deadline = time.time() + 240
+    while time.time() < deadline and not list(metrics_dir.rglob("*.parquet")):
+        time.sleep(0.2)
+    helpers = psutil.Process(proc.pid).children(recursive=True)
+    os.kill(proc.pid, signal.SIGINT)
+    try:
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGKILL)
+    _, alive = psutil.wait_procs(helpers, timeout=30)
+    assert proc.returncode == 130
+    # one line: neither Prefect's retries of its stopped server nor the resource tracker's clean-up notice
+    assert err.strip().splitlines() == ["radarflow: interrupted; finished units are kept, run the sweep again to finish it"], err
+    assert not alive
+    rec = json.loads((Path(uwb_store) / "results" / "sweeps" / "stopped.json").read_text())
+    assert rec["status"] == "interrupted"
 
 
 def test_sweep_workers_get_this_process_api_server_not_their_own():
