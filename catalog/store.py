@@ -331,12 +331,13 @@ class Store:
         for i, cell in enumerate(plan.cells):
             done = bool(captured[cell.index])
             entry = ledger.get(cell.key)
-            if done and entry is not None and self._sources_match(entry, cell, plan.base):
+            changed = self._changed_source(entry, cell, plan.base) if done and entry is not None else None
+            if done and entry is not None and changed is None:
                 report.skipped.append(cell.key)
                 continue
             if done and entry is not None:
                 raise StoreError(
-                    f"cell {cell.key!r}: source {entry['sources'][0]['path']!r} changed since it was ingested; "
+                    f"cell {cell.key!r}: {changed} changed since it was ingested; "
                     f"re-run with --overwrite to replace the experiment"
                 )
             if done:  # captured without a ledger entry cannot happen in our protocol; redo it
@@ -362,22 +363,30 @@ class Store:
                 progress(cell.key, i + 1, total)
 
     @staticmethod
-    def _sources_match(entry: dict, cell: Cell, base: Path) -> bool:
+    def _changed_source(entry: dict, cell: Cell, base: Path) -> str | None:
+        """What differs between the cell's sources and its ledger entry (``None``: nothing).
+
+        Size first, then the sha256 where the mtime moved (a copy or a ``touch`` changes nothing).
+        """
         have = {s["path"]: s for s in entry.get("sources", [])}
         for p in cell.sources:
             info = _source_info(p, base, with_hash=False)
             old = have.get(info["path"])
-            if old is None or old["size"] != info["size"]:
-                return False
+            if old is None:
+                return f"the source list (new file {info['path']!r})"
+            if old["size"] != info["size"]:
+                return f"source {info['path']!r} ({old['size']} -> {info['size']} bytes)"
             if old["mtime"] != info["mtime"] and sha256_file(p) != old["sha256"]:
-                return False
-        return len(have) == len(cell.sources)
+                return f"the content of source {info['path']!r} (sha256)"
+        if len(have) != len(cell.sources):
+            return "the source list (a file was removed)"
+        return None
 
     def _stamp_source(self, name: str, mpath: Path, plan, report: IngestReport) -> None:
         """Record provenance; a re-run that changed nothing leaves the store byte for byte as it was."""
         group = zarr.open_group(self.loc.zarr_store("experiments", name), mode="r+")
         led = self.ledger(name)
-        n_sources = len({s["sha256"] for e in led.values() for s in e["sources"]})
+        n_sources = len({s["path"] for e in led.values() for s in e["sources"]})  # files (some cells share one)
         source = {
             "manifest": str(mpath.resolve()),
             "ledger": {"cells": len(led), "sources": n_sources, "data_version": report.data_version},

@@ -296,3 +296,19 @@ def test_open_product_names_the_run_keys_it_has(tmp_path, store_root):
     for bad in ("0123456789abcdef", "zarr.json"):  # zarr.json: the algorithm group's own metadata, not a product
         with pytest.raises(StoreError, match=f"has no product mpl/{bad}; its mpl run keys: a1b2c3d4e5f60718$"):
             s.open_product("prod-keys", "mpl", bad)
+
+
+def test_changed_source_is_named_among_a_cells_many_files(tmp_path, store_root):
+    """A cascade cell reads 9 files; the error named the first (a JSON) whatever changed (found 2026-12-21)."""
+    from radarflow.flows.simulate import simulate
+
+    small = {"frames": "1", "chirps": "2", "max_order": "1", "facet_m": "0.1"}
+    manifest = simulate("hydra-fig11", tmp_path / "raw", seed=0, overrides=small)
+    s = Store(store_root)
+    s.ingest(manifest)
+    data = next((tmp_path / "raw").rglob("slave2_0000_data.bin"))
+    blob = bytearray(data.read_bytes())
+    blob[100] ^= 0xFF
+    data.write_bytes(bytes(blob))
+    with pytest.raises(StoreError, match=r"the content of source '[^']*slave2_0000_data\.bin' \(sha256\) changed"):
+        s.ingest(manifest)
