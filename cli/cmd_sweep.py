@@ -42,6 +42,11 @@ def register(app: typer.Typer) -> None:
         with _stop_at_once_on_ctrl_c(lambda: mark_interrupted(spec, store_root(store))):
             summary = run_sweep(spec, store_root(store), scheduler=scheduler, resume=resume, progress=not json_out)
         emit(summary, json_out, f"sweep {summary['sweep_id']}: {summary['computed']} computed, {summary['skipped']} skipped, {summary['tasks']} tasks")
+        if summary.get("stale_runs") and not json_out:
+            sid = summary["sweep_id"]
+            print(f"note: sweep {sid}'s results also hold {summary['stale_runs']} runs that this spec no longer makes (an "
+                  f"edited spec, scene file or code); `results summary --sweep-id {sid}` and `plot cdf --sweep-id {sid}` "
+                  f"show the current runs only, add --all-runs to pool them", file=sys.stderr)
 
     @sweep_app.command("schedule")
     @handle_errors

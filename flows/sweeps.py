@@ -41,7 +41,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from radarflow.catalog.store import Store
 from radarflow.catalog.version import code_version
@@ -60,6 +60,25 @@ class ExperimentRef(_Strict):
     set: dict[str, str] = Field(default_factory=dict)
     trials: list[str] | None = None
     params: dict[str, Any] = Field(default_factory=dict)
+
+    @field_validator("set", mode="before")
+    @classmethod
+    def _set_as_text(cls, v):
+        """``set`` holds ``radarflow simulate --set`` text; YAML numbers, booleans and lists are that text
+        (``snr_db: 25`` is ``--set snr_db=25``, ``angles: [0, 30]`` is ``--set angles=0,30``)."""
+        if not isinstance(v, dict):
+            return v
+
+        def text(x):
+            if isinstance(x, bool):
+                return str(x).lower()
+            if isinstance(x, int | float):
+                return repr(x)
+            if isinstance(x, list) and all(isinstance(i, int | float | str) and not isinstance(i, bool) for i in x):
+                return ",".join(i if isinstance(i, str) else repr(i) for i in x)
+            return x
+
+        return {k: text(x) for k, x in v.items()}
 
     @model_validator(mode="after")
     def _one_source(self):
@@ -173,6 +192,8 @@ def materialize(store: Store, ref: ExperimentRef) -> list[str]:
                 manifest = simulate(ref.scenario, raw, seed=seed, overrides=dict(ref.set))
                 data = yaml.safe_load(Path(manifest).read_text())
                 data["experiment"] = name
+                made = f"sweep-simulated: scenario {ref.scenario}, seed {seed}, set {json.dumps(dict(ref.set), sort_keys=True)}"
+                data["description"] = f"{data.get('description') or ''} ({made})".strip()
                 Path(manifest).write_text(yaml.safe_dump(data, sort_keys=False))
             store.ingest(manifest)  # resumes: completed cells are not redone
         names.append(name)
@@ -188,10 +209,18 @@ def _renamed_manifest(path: Path, name: str) -> bool:
 
 
 def plan(store: Store, spec: SweepSpec) -> list[dict]:
-    """Every task of the sweep: (experiment unit, parameter set, repeat)."""
+    """Every task of the sweep: (experiment unit, parameter set, repeat).
+
+    A scenario the simulator refuses (a ``set`` value out of range) fails naming its ``experiments[i]``
+    entry, as the spec checks do.
+    """
     jobs = []
-    for ref in spec.experiments:
-        for name in materialize(store, ref):
+    for i, ref in enumerate(spec.experiments):
+        try:
+            names = materialize(store, ref)
+        except ValueError as e:
+            raise ValueError(f"experiments[{i}] ({ref.scenario or ref.name}): {str(e).replace('--set ', 'set.')}") from None
+        for name in names:
             for unit in plan_units(store, spec.algorithm, name, ref.trials):
                 for ps in spec.param_sets():
                     for rep in range(spec.repeats):
@@ -200,13 +229,49 @@ def plan(store: Store, spec: SweepSpec) -> list[dict]:
     return jobs
 
 
-def _record(store: Store, spec: SweepSpec, jobs: list[dict], status: str, summary: dict | None = None) -> None:
+def experiment_sources(spec: SweepSpec) -> dict[str, dict[str, Any]]:
+    """Each experiment name the sweep reads -> the spec entry it came from: the catalog name, or the
+    scenario, seed, ``set`` options and scene-file sha256 a simulated one was made from (its name is only
+    a digest of these)."""
+    from radarflow.flows.simulate import file_digests
+
+    out: dict[str, dict[str, Any]] = {}
+    for i, ref in enumerate(spec.experiments):
+        if ref.name is not None:
+            out[ref.name] = {"entry": i, "catalog": ref.name}
+            continue
+        files = file_digests(ref.scenario, dict(ref.set))
+        for seed in ref.seeds:
+            out[scenario_experiment_name(ref, seed)] = {
+                "entry": i, "scenario": ref.scenario, "seed": seed, "set": dict(ref.set),
+                **({"files_sha256": files} if files else {}),
+            }
+    return out
+
+
+def stale_run_keys(store: Store, spec: SweepSpec, current: set[str]) -> list[str]:
+    """Run keys in the sweep's metrics partition that the current spec no longer produces.
+
+    They stay (results are never deleted), but they come from an earlier spec, scene file or code
+    version; ``results summary`` and ``plot cdf`` of the sweep then pool them with the current rows
+    unless filtered (``--code-version current``, or SQL on ``run_key``).
+    """
+    folder = ("results", "metrics", f"sweep_id={spec.sweep_id}", f"algorithm={spec.algorithm}")
+    have = {f.removeprefix("part-").removesuffix(".parquet") for f in store.loc.listdir(*folder) if f.startswith("part-")}
+    return sorted(have - current)
+
+
+def _record(store: Store, spec: SweepSpec, jobs: list[dict], status: str, summary: dict | None = None,
+            run_keys: list[str] | None = None) -> None:
     exps = sorted({j["unit"]["experiment"] for j in jobs})
+    sources = experiment_sources(spec)
     store.loc.write_json(
         {
             "spec": spec.model_dump(mode="json"),
             "code_version": code_version(),
             "data_versions": {e: store.data_version(e) for e in exps},
+            "experiments": {e: sources.get(e, {}) for e in exps},
+            **({"run_keys": run_keys} if run_keys is not None else {}),
             "tasks": len(jobs),
             "status": status,
             "summary": summary or {},
@@ -254,6 +319,7 @@ def sweep_body(spec_path: str, store_url: str, resume: bool, progress: bool, sub
     _record(store, spec, jobs, "running")
     futures = [submit(store_url, spec.algorithm, j, spec.sweep_id, resume) for j in jobs]
     done = skipped = 0
+    keys: set[str] = set()
     from rich.console import Console
 
     with Progress(TextColumn(f"sweep {spec.sweep_id}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
@@ -261,11 +327,13 @@ def sweep_body(spec_path: str, store_url: str, resume: bool, progress: bool, sub
         t = bar.add_task("tasks", total=len(futures))
         for fut in as_completed(futures):
             res = fut.result()
+            keys.update(res.get("run_keys", {}).values())
             done += 1
             skipped += bool(res.get("skipped"))
             bar.update(t, advance=1)
-    summary = {"sweep_id": spec.sweep_id, "tasks": len(jobs), "computed": done - skipped, "skipped": skipped}
-    _record(store, spec, jobs, "complete", summary)
+    summary = {"sweep_id": spec.sweep_id, "tasks": len(jobs), "computed": done - skipped, "skipped": skipped,
+               "stale_runs": len(stale_run_keys(store, spec, keys))}
+    _record(store, spec, jobs, "complete", summary, sorted(keys))
     return summary
 
 

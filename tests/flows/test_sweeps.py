@@ -75,6 +75,26 @@ def test_a_bad_experiment_reference_is_one_line_before_any_cluster_starts(tmp_pa
     assert not (tmp_path / "store" / "experiments").exists()
 
 
+def test_set_takes_yaml_numbers_and_lists_as_simulate_text(tmp_path):
+    p = tmp_path / "n.yaml"
+    p.write_text(yaml.safe_dump({"sweep_id": "n", "algorithm": "muldar", "experiments": [
+        {"scenario": "muldar-planar", "set": {"snr_db": 25, "angles": [0, 30], "facet_m": 0.04, "frames": "2"}}]}))
+    ref = load_spec(p).experiments[0]
+    assert ref.set == {"snr_db": "25", "angles": "0,30", "facet_m": "0.04", "frames": "2"}
+
+
+def test_a_sweep_names_where_each_simulated_experiment_came_from(tmp_path):
+    from radarflow.flows.sweeps import experiment_sources, scenario_experiment_name
+
+    p = tmp_path / "src.yaml"
+    p.write_text(yaml.safe_dump({"sweep_id": "src", "algorithm": "hydra", "experiments": [
+        {"scenario": "hydra-fig9", "seeds": [0, 1], "set": {"snr_db": 25}}]}))
+    spec = load_spec(p)
+    src = experiment_sources(spec)
+    name = scenario_experiment_name(spec.experiments[0], 1)
+    assert len(src) == 2 and src[name] == {"entry": 0, "scenario": "hydra-fig9", "seed": 1, "set": {"snr_db": "25"}}
+
+
 def test_the_shipped_example_sweep_is_valid():
     from radarflow.flows.sweeps import preflight
 
@@ -107,7 +127,7 @@ def test_sweep_runs_on_dask_and_resumes(uwb_store, tmp_path):
     p = _spec(tmp_path)
     out = run_sweep(p, uwb_store, progress=False)
     # 2 trials x (2 x 2) parameter sets
-    assert out == {"sweep_id": "s1", "tasks": 8, "computed": 8, "skipped": 0}
+    assert out == {"sweep_id": "s1", "tasks": 8, "computed": 8, "skipped": 0, "stale_runs": 0}
     rows = _rows(uwb_store)
     keys = [(r[0], r[1], r[2]) for r in rows]
     assert len(keys) == len(set(keys)) and len({r[0] for r in rows}) == 16  # 8 tasks x 2 variants
@@ -115,6 +135,13 @@ def test_sweep_runs_on_dask_and_resumes(uwb_store, tmp_path):
     assert again["skipped"] == 8 and _rows(uwb_store) == rows
     rec = json.loads((Path(uwb_store) / "results" / "sweeps" / "s1.json").read_text())
     assert rec["status"] == "complete" and rec["spec"]["sweep_id"] == "s1" and "flow-uwb" in rec["data_versions"]
+    assert rec["experiments"] == {"flow-uwb": {"entry": 0, "catalog": "flow-uwb"}}
+    assert rec["run_keys"] == sorted({r[0] for r in rows}) and again["stale_runs"] == 0
+    # an edited spec: the runs it no longer makes are kept, counted, and left out of the record's run keys
+    smaller = run_sweep(_spec(tmp_path, grid={"product": {"sigma_i_m": [0.04]}}), uwb_store, progress=False)
+    assert smaller["tasks"] == 2 and smaller["stale_runs"] == 12
+    rec = json.loads((Path(uwb_store) / "results" / "sweeps" / "s1.json").read_text())
+    assert len(rec["run_keys"]) == 4 and set(rec["run_keys"]) < {r[0] for r in rows}
 
 
 def test_sigkilled_sweep_rerun_matches_uninterrupted(uwb_store, tmp_path):
