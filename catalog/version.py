@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import os
 import subprocess
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 # the folders whose content is the package's code (pyproject's package-dir)
 CODE_DIRS = ("ops", "flows", "catalog", "schemas", "cli")
+CODE_VERSION_ENV = "RADARFLOW_CODE_VERSION"
 
 
 def package_version() -> str:
@@ -47,7 +49,12 @@ def code_version() -> str:
     """``"0.1.0"`` installed from a wheel; ``"0.1.0+g1a2b3c4d5e6f[-dirty.<8 hex>]"`` from a git checkout.
 
     Dirty means a tracked file differs from HEAD or a new, not ignored file sits in a code folder.
+    ``RADARFLOW_CODE_VERSION``, when set, is used as is: a sweep sets it for its dask worker processes,
+    so that all of one sweep's run keys carry the version its own process computed.
     """
+    pinned = os.environ.get(CODE_VERSION_ENV)
+    if pinned:
+        return pinned
     root = Path(__file__).resolve().parent.parent
     try:
         rev = _git(root, "rev-parse", "--short=12", "HEAD")

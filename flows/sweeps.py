@@ -44,7 +44,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from radarflow.catalog.store import Store
-from radarflow.catalog.version import code_version
+from radarflow.catalog.version import CODE_VERSION_ENV, code_version
 from radarflow.flows.runs import plan_units, resolve_params, run_unit
 from radarflow.schemas.results import SWEEP_ID_RE
 
@@ -380,7 +380,7 @@ def local_cluster(processes: bool = True):
             os.environ["PYTHONWARNINGS"] = ",".join(filter(None, [os.environ.get("PYTHONWARNINGS"), quiet]))
     return LocalCluster(n_workers=2, threads_per_worker=1, processes=processes, dashboard_address=LOOPBACK_HTTP,
                         worker_dashboard_address=LOOPBACK_HTTP, silence_logs=logging.WARNING,
-                        **({"env": _shared_api_env()} if processes else {}))
+                        **({"env": {**_shared_api_env(), CODE_VERSION_ENV: code_version()}} if processes else {}))
 
 
 def run_sweep(spec_path: str | Path, store_url: str, *, scheduler: str | None = None, resume: bool = True,

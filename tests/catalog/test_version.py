@@ -41,3 +41,13 @@ def test_this_checkout_has_a_well_formed_code_version():
     assert v.startswith("0.") and ("+g" not in v or len(v.split("+g")[1].split("-")[0]) == 12)
     if "-dirty" in v:
         assert len(v.split("-dirty.")[1]) == 8
+
+
+def test_a_pinned_code_version_is_used_as_is(monkeypatch):
+    """A sweep pins its workers to its own process's code version (one sweep, one version)."""
+    code_version.cache_clear()
+    monkeypatch.setenv("RADARFLOW_CODE_VERSION", "0.1.0+gabc-dirty.12345678")
+    try:
+        assert code_version() == "0.1.0+gabc-dirty.12345678"
+    finally:
+        code_version.cache_clear()

@@ -138,7 +138,8 @@ def test_sweep_runs_on_dask_and_resumes(uwb_store, tmp_path):
     assert rec["experiments"] == {"flow-uwb": {"entry": 0, "catalog": "flow-uwb"}}
     assert rec["run_keys"] == sorted({r[0] for r in rows}) and again["stale_runs"] == 0
     # an edited spec: the runs it no longer makes are kept, counted, and left out of the record's run keys
-    smaller = run_sweep(_spec(tmp_path, grid={"product": {"sigma_i_m": [0.04]}}), uwb_store, progress=False)
+    one = {"product": {"sigma_i_m": [0.04]}, "zip": {"window_bins": [5], "min_subset": [2]}}
+    smaller = run_sweep(_spec(tmp_path, grid=one), uwb_store, progress=False)
     assert smaller["tasks"] == 2 and smaller["stale_runs"] == 12
     rec = json.loads((Path(uwb_store) / "results" / "sweeps" / "s1.json").read_text())
     assert len(rec["run_keys"]) == 4 and set(rec["run_keys"]) < {r[0] for r in rows}
