@@ -9,6 +9,7 @@ clobber each other.
 
 from __future__ import annotations
 
+import difflib
 import io
 import json
 import re
@@ -86,11 +87,45 @@ def connect(loc: Location):
         files = _parquet_files(loc, table)
         if files:
             lst = ", ".join("'" + f.replace("'", "''") + "'" for f in files)
-            con.execute(f"CREATE VIEW {table} AS SELECT * FROM read_parquet([{lst}], hive_partitioning=false, union_by_name=true)")
+            # can_have_nan: pyarrow's row-group min/max statistics leave NaN out, and without this DuckDB
+            # trusts them to prune filters such as isnan(value) (duckdb/duckdb#25521)
+            con.execute(f"CREATE VIEW {table} AS SELECT * FROM read_parquet([{lst}], hive_partitioning=false, "
+                        "union_by_name=true, can_have_nan=true)")
         else:
             empty = schema.empty_table()  # noqa: F841 - referenced by name in the SQL below
             con.execute(f"CREATE TABLE {table} AS SELECT * FROM empty")
     return con
+
+
+def distinct(con, table: str, column: str) -> list[str]:
+    """The sorted distinct non-null values of ``column`` in ``table`` (a view of :func:`connect`)."""
+    if table not in TABLES or column not in TABLES[table].names:
+        raise ValueError(f"no column {column!r} in results table {table!r}")
+    sql = f'SELECT DISTINCT "{column}" FROM {table} WHERE "{column}" IS NOT NULL ORDER BY 1'
+    return [r[0] for r in con.execute(sql).fetchall()]
+
+
+def unknown_value(what: str, value: str, choices: Iterable[str], *, label: str = "known", none: str = "none") -> str:
+    """``"<what> 'x' (closest: 'y'); known: a, b, c"``: the message for a name that nothing matches."""
+    choices = list(choices)
+    close = difflib.get_close_matches(value, choices, n=1)
+    hint = f" (closest: {close[0]!r})" if close else ""
+    shown = ", ".join(choices[:12]) + (f" and {len(choices) - 12} more" if len(choices) > 12 else "")
+    return f"{what} {value!r}{hint}; {label}: {shown or none}"
+
+
+def require_known(con, table: str, **filters: str | None) -> None:
+    """Raise ``ValueError`` for the first filter value (``column=value``) that no row of ``table`` has.
+
+    The message names the closest value the table has and lists them all, so that a misspelt sweep id
+    or experiment reads as that and not as "no results".
+    """
+    for column, value in filters.items():
+        if not value:  # not given (the callers' queries skip an empty filter too)
+            continue
+        known = distinct(con, table, column)
+        if value not in known:
+            raise ValueError(unknown_value(f"no {table} row has {column}", value, known, none="none (no results yet)"))
 
 
 def _parquet_files(loc: Location, table: str) -> list[str]:

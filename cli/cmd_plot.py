@@ -7,7 +7,16 @@ from typing import Annotated
 
 import typer
 
-from radarflow.cli.common import DebugOpt, JsonOpt, StoreOpt, emit, handle_errors, store_root
+from radarflow.cli.common import (
+    CodeVersionOpt,
+    DebugOpt,
+    JsonOpt,
+    StoreOpt,
+    code_version_filter,
+    emit,
+    handle_errors,
+    store_root,
+)
 
 OutOpt = Annotated[Path, typer.Option("--out", help="Folder for the PNG files.")]
 
@@ -67,15 +76,20 @@ def register(app: typer.Typer) -> None:
         algorithm: Annotated[str, typer.Option("--algorithm", "-a", help="hydra | mpl | muldar")],
         metric: Annotated[str | None, typer.Option("--metric", help="Default: the algorithm's headline metric.")] = None,
         experiment: Annotated[str | None, typer.Option("--experiment", "-e")] = None,
-        sweep_id: Annotated[str | None, typer.Option("--sweep-id")] = None,
+        sweep_id: Annotated[str | None, typer.Option("--sweep-id", help="Only this results partition.")] = None,
+        code_version: CodeVersionOpt = None,
         out: OutOpt = Path("plots"),
         store: StoreOpt = None,
         json_out: JsonOpt = False,
         debug: DebugOpt = False,
     ) -> None:
-        """Empirical CDF of a metric per variant (like Hydra Fig. 13d, TTW Fig. 3)."""
+        """Empirical CDF of a metric per variant (like Hydra Fig. 13d, TTW Fig. 3).
+
+        Runs of every code version are pooled unless `--code-version` picks one, as in `results summary`.
+        """
         from radarflow.catalog.store import Store
         from radarflow.flows.plots import plot_cdf
 
-        path = plot_cdf(Store(store_root(store)), algorithm, out, metric=metric, experiment=experiment, sweep_id=sweep_id)
+        path = plot_cdf(Store(store_root(store)), algorithm, out, metric=metric, experiment=experiment, sweep_id=sweep_id,
+                        code_version=code_version_filter(code_version))
         emit(str(path), json_out, str(path))

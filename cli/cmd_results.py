@@ -6,7 +6,16 @@ from typing import Annotated
 
 import typer
 
-from radarflow.cli.common import DebugOpt, JsonOpt, StoreOpt, emit, handle_errors, store_root
+from radarflow.cli.common import (
+    CodeVersionOpt,
+    DebugOpt,
+    JsonOpt,
+    StoreOpt,
+    code_version_filter,
+    emit,
+    handle_errors,
+    store_root,
+)
 
 # Statistics over every defined value, +inf included (a miss: no detection at all, so its error is
 # infinite and the median and mean must not leave it out); `undefined` counts the NaN rows (e.g.
@@ -32,6 +41,25 @@ def _table(cols, rows) -> str:
     widths = [max(len(c), *(len(r[i]) for r in cells)) for i, c in enumerate(cols)]
     line = lambda vals: "  ".join(v.ljust(w) for v, w in zip(vals, widths))  # noqa: E731
     return "\n".join([line(cols), line(["-" * w for w in widths])] + [line(r) for r in cells])
+
+
+def _with_differing_params(cols: list[str], rows: list[tuple]) -> tuple[list[str], list[tuple]]:
+    """Replace the ``params_json`` column by ``params``: only the parameters whose values differ between
+    the parameter sets of the same algorithm (``-`` where a set lacks one), ``(all equal)`` where none do."""
+    import json
+
+    i_alg, i_params = cols.index("algorithm"), cols.index("params_json")
+    sets: dict[str, dict[str, dict]] = {}
+    for r in rows:
+        sets.setdefault(r[i_alg], {})[r[i_params]] = json.loads(r[i_params] or "{}")
+    shown = {}
+    for alg, by_json in sets.items():
+        keys = sorted({k for p in by_json.values() for k in p})
+        differ = [k for k in keys if len({json.dumps(p[k], sort_keys=True) if k in p else None for p in by_json.values()}) > 1]
+        for text, p in by_json.items():
+            shown[alg, text] = ", ".join(f"{k}={json.dumps(p[k]) if k in p else '-'}" for k in differ) or "(all equal)"
+    out = [r[:i_params] + (shown[r[i_alg], r[i_params]],) + r[i_params + 1:] for r in rows]
+    return [*cols[:i_params], "params", *cols[i_params + 1:]], out
 
 
 def _cells_read(store, info: dict) -> list[str]:
@@ -75,8 +103,7 @@ def register(app: typer.Typer) -> None:
         experiment: Annotated[str | None, typer.Option("--experiment", "-e")] = None,
         algorithm: Annotated[str | None, typer.Option("--algorithm", "-a")] = None,
         sweep_id: Annotated[str | None, typer.Option("--sweep-id", help="Only this results partition.")] = None,
-        code_version: Annotated[str | None, typer.Option(
-            "--code-version", help="Only the runs of this code version (`current`: this checkout's).")] = None,
+        code_version: CodeVersionOpt = None,
         by_params: Annotated[bool, typer.Option(
             "--by-params", help="One row per parameter set (params_json) instead of pooling them.")] = False,
         store: StoreOpt = None,
@@ -88,25 +115,30 @@ def register(app: typer.Typer) -> None:
         `n` counts the values the statistics use, `infinite` those that are +inf (an error with no
         detection at all: kept, so a miss raises the median instead of dropping out), `undefined` the
         NaN rows (precision is NaN where a run has no scored detection). Runs with different parameters
-        are pooled unless `--by-params` splits them.
+        are pooled unless `--by-params` splits them; the table then shows the parameters that differ
+        between the sets (`--json` gives each set's full params_json).
 
         Runs of every code version are pooled unless `--code-version` picks one (a rerun after a code
         change adds rows under new run keys).
         """
         from radarflow.catalog import results as rs
         from radarflow.catalog.storage import Location
-        from radarflow.catalog.version import code_version as current
 
+        con = rs.connect(Location.parse(store_root(store)))
+        # a misspelt name is an error, not "(no rows)"; a code version without runs (yet) is an empty answer
+        rs.require_known(con, "metrics", experiment=experiment, algorithm=algorithm, sweep_id=sweep_id)
         where, args = "", []
         for col, val in (("experiment", experiment), ("algorithm", algorithm), ("sweep_id", sweep_id),
-                         ("code_version", current() if code_version == "current" else code_version)):
+                         ("code_version", code_version_filter(code_version))):
             if val:
                 where += f" AND {col} = ?"
                 args.append(val)
-        con = rs.connect(Location.parse(store_root(store)))
         cur = con.execute(SUMMARY_SQL.format(where=where, extra_cols=", params_json" if by_params else ""), args)
         cols, rows = [d[0] for d in cur.description], cur.fetchall()
-        emit([dict(zip(cols, r)) for r in rows], json_out, _table(cols, rows))
+        records = [dict(zip(cols, r)) for r in rows]
+        if by_params:
+            cols, rows = _with_differing_params(cols, rows)
+        emit(records, json_out, _table(cols, rows))
 
     @results_app.command("explain")
     @handle_errors

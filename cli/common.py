@@ -9,8 +9,14 @@ import sys
 from typing import Annotated, Any
 
 import typer
+from typer.core import TyperGroup
 
 from radarflow.catalog.storage import DEFAULT_STORE
+
+try:  # recent typer releases vendor click as ``typer._click``; older ones use click itself
+    from typer._click import exceptions as click_errors
+except ImportError:  # pragma: no cover - an older typer
+    from click import exceptions as click_errors
 
 StoreOpt = Annotated[
     str | None,
@@ -18,6 +24,10 @@ StoreOpt = Annotated[
 ]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print machine-readable JSON on stdout.")]
 DebugOpt = Annotated[bool, typer.Option("--debug", help="Show full tracebacks instead of one-line errors.")]
+CodeVersionOpt = Annotated[
+    str | None,
+    typer.Option("--code-version", help="Only the runs of this code version (`current`: this checkout's)."),
+]
 SchedulerOpt = Annotated[
     str | None,
     typer.Option("--scheduler", help="Address of a running dask.distributed scheduler (tcp://host:port)."),
@@ -29,10 +39,21 @@ def store_root(store: str | None) -> str:
     return store or os.environ.get("RADARFLOW_STORE") or DEFAULT_STORE
 
 
+def code_version_filter(value: str | None) -> str | None:
+    """``--code-version``: ``current`` is this checkout's code version, any other value is taken as given."""
+    if value != "current":
+        return value
+    from radarflow.catalog.version import code_version
+
+    return code_version()
+
+
 def one_line(err: BaseException) -> str:
     text = str(err) or type(err).__name__
     if isinstance(err, KeyError) and err.args:
         text = str(err.args[0])
+    if isinstance(err, click_errors.ClickException):
+        text = err.format_message()  # e.g. "Invalid value for 'algorithm': ..." rather than the bare detail
     return " ".join(part.strip() for part in text.splitlines() if part.strip())
 
 
@@ -71,3 +92,44 @@ def emit(obj: Any, as_json: bool, human: str | None = None) -> None:
 def info(msg: str) -> None:
     """Progress/status text goes to stderr so that ``--json`` stdout stays clean."""
     print(msg, file=sys.stderr)
+
+
+class OneLineUsageErrors(TyperGroup):
+    """The root command group: a usage error (unknown command or option, bad or missing value) prints one line
+    on stderr and exits 2, as SPEC section 5 asks, instead of typer's boxed usage panel.
+
+    ``--help`` and a group called without arguments still print their help; everything else runs as before.
+    """
+
+    def main(self, args=None, prog_name=None, complete_var=None, standalone_mode: bool = True, **extra: Any):
+        if not standalone_mode:
+            return super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        try:
+            code = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        except click_errors.NoArgsIsHelpError as e:  # the help is already printed
+            sys.exit(e.exit_code)
+        except click_errors.UsageError as e:
+            path = e.ctx.command_path if e.ctx is not None else self._command_path(args, prog_name)
+            typer.echo(f"radarflow: error: {one_line(e).rstrip('.')} (see {path} --help)", err=True)
+            sys.exit(2)
+        except click_errors.ClickException as e:
+            typer.echo(f"radarflow: error: {one_line(e)}", err=True)
+            sys.exit(e.exit_code)
+        except typer.Abort:
+            typer.echo("radarflow: aborted", err=True)
+            sys.exit(1)
+        # without standalone mode typer returns the exit code of a typer.Exit, else the command's return value
+        sys.exit(code if isinstance(code, int) and not isinstance(code, bool) else 0)
+
+    def _command_path(self, args: list[str] | None, prog_name: str | None) -> str:
+        """``radarflow results summary`` from the arguments, for the errors that come without a context
+        (e.g. an option given without its value)."""
+        names, cmd = [prog_name or self.name or "radarflow"], self
+        for arg in sys.argv[1:] if args is None else args:
+            if arg.startswith("-"):
+                continue
+            cmd = getattr(cmd, "commands", {}).get(arg)
+            if cmd is None:  # an argument, not a subcommand
+                break
+            names.append(arg)
+        return " ".join(names)

@@ -8,11 +8,12 @@ from typing import Annotated
 
 import typer
 
-from radarflow.cli.common import DebugOpt, JsonOpt, StoreOpt, emit, handle_errors, info, store_root
+from radarflow.cli.common import DebugOpt, JsonOpt, OneLineUsageErrors, StoreOpt, emit, handle_errors, info, store_root
 from radarflow.flows import prefect_offline_defaults
 
 app = typer.Typer(
     name="radarflow",
+    cls=OneLineUsageErrors,
     help="Batch dataflow for radar sensing research: ingest raw captures, run Hydra / MPL / MULDAR, sweep, query.",
     no_args_is_help=True,
     add_completion=False,

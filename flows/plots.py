@@ -21,6 +21,7 @@ from radarflow.catalog import results as rs  # noqa: E402
 from radarflow.catalog.store import Store  # noqa: E402
 from radarflow.ops import quicklook as ql  # noqa: E402
 from radarflow.ops.metrics import outline_points  # noqa: E402
+from radarflow.schemas.results import METRICS  # noqa: E402
 
 
 def _pick(ds: xr.Dataset, radar, pose, orientation, trial) -> dict:
@@ -312,28 +313,46 @@ CDF_ORDER = {
 }
 
 
+def _spec_order(metric: str) -> tuple[int, str]:
+    """SPEC section 4's metrics in its order, then any others alphabetically."""
+    return (METRICS.index(metric), "") if metric in METRICS else (len(METRICS), metric)
+
+
 def _cdf_order(algorithm: str, variants: set[str]) -> list[str]:
     """The papers' order of the variants (baseline first, then increasing order), any others after, sorted."""
     pref = [v for v in CDF_ORDER.get(algorithm, []) if v in variants]
     return pref + sorted(variants - set(pref))
 
 
+HEADLINE_METRIC = {"hydra": "localization_error", "mpl": "chamfer", "muldar": "chamfer_sq"}
+
+
 def plot_cdf(store: Store, algorithm: str, out: Path, *, metric: str | None = None, experiment: str | None = None,
-             sweep_id: str | None = None) -> Path:
-    """Empirical CDF of a metric per variant (Hydra Fig. 13d, TTW Fig. 3)."""
-    metric = metric or {"hydra": "localization_error", "mpl": "chamfer", "muldar": "chamfer_sq"}[algorithm]
-    sql = "SELECT variant, value, unit FROM metrics WHERE algorithm = ? AND metric = ? AND isfinite(value)"
-    args = [algorithm, metric]
-    if experiment:
-        sql += " AND experiment = ?"
-        args.append(experiment)
-    if sweep_id:
-        sql += " AND sweep_id = ?"
-        args.append(sweep_id)
+             sweep_id: str | None = None, code_version: str | None = None) -> Path:
+    """Empirical CDF of a metric per variant (Hydra Fig. 13d, TTW Fig. 3).
+
+    ``experiment``, ``sweep_id`` and ``code_version`` select rows; a name that no row has (a misspelt
+    sweep id, an unknown metric) raises ``ValueError`` listing the known ones.
+    """
+    if algorithm not in HEADLINE_METRIC:
+        raise ValueError(rs.unknown_value("unknown algorithm", algorithm, HEADLINE_METRIC, label="valid"))
+    metric = metric or HEADLINE_METRIC[algorithm]
     con = rs.connect(store.loc)
+    metrics = sorted(set(METRICS) | set(rs.distinct(con, "metrics", "metric")), key=_spec_order)
+    if metric not in metrics:
+        raise ValueError(rs.unknown_value("unknown metric", metric, metrics, label="valid"))
+    rs.require_known(con, "metrics", experiment=experiment, sweep_id=sweep_id)
+    sql = "SELECT variant, value, unit FROM metrics WHERE algorithm = ? AND metric = ? AND isfinite(value)"
+    args, chosen = [algorithm, metric], []
+    for col, val in (("experiment", experiment), ("sweep_id", sweep_id), ("code_version", code_version)):
+        if val:
+            sql += f" AND {col} = ?"
+            args.append(val)
+            chosen.append(f"{col} {val!r}")
     rows = con.execute(sql, args).fetchall()
     if not rows:
-        raise ValueError(f"no finite {metric!r} values for {algorithm}; run it first (radarflow run {algorithm} ...)")
+        where = f" with {', '.join(chosen)}" if chosen else ""
+        raise ValueError(f"no finite {metric!r} values for {algorithm}{where}; run it first (radarflow run {algorithm} ...)")
     units = sorted({r[2] for r in rows if r[2]})
     unit = f" {units[0]}" if len(units) == 1 else ""
     fig, ax = plt.subplots(figsize=(6, 4.5))
