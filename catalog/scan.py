@@ -17,8 +17,10 @@ Detected (by file name patterns; the TI readers own the deep checks):
 * XeThru X4: ``xethru_datafloat_*.dat`` and ``xethru_baseband_iq_*.dat``: frame
   counters, dropped frames and (baseband-IQ) the header's range axis are read;
   ``fps`` comes from a radarflow sidecar or is a gap; the radar pose is a gap.
-* TI DCA1000: ``<prefix>_Raw_0.bin`` (``_Raw_1``... are its continuation) with
-  ``<prefix>.setup.json`` / ``<prefix>.mmwave.json``; the model from
+* TI DCA1000: ``<prefix>_Raw_0.bin`` (``_Raw_1``... are its continuation) or
+  any other ``.bin`` (``adc_data.bin``); the sidecars are found by the
+  reader's own discovery (:func:`radarflow.catalog.formats.dca1000.discover`),
+  so the draft needs ``mmwave_json`` exactly when ingest would; the model from
   ``setup.json``'s ``mmWaveDevice`` when present.
 * TI cascade: a folder holding ``master_*_data.bin``.
 
@@ -42,9 +44,10 @@ from radarflow.catalog.formats.muldar import CONFIG_NAME, MuldarConfig, _sweep_w
 from radarflow.schemas.conventions import FMCW_MODELS
 
 FILL_ME = "FILL_ME"
+_RAW_N = re.compile(r".*_Raw_\d+\.bin")
 _PLAIN = re.compile(r"[A-Za-z_][A-Za-z0-9_./-]*")
 _YAML_WORDS = {"true", "false", "yes", "no", "on", "off", "null", "y", "n"}
-_DEVICE_MODELS = {"awr2243": "ti-awr2243boost", "awr1843": "ti-awr1843boost"}
+_DEVICE_MODELS = {"awr2243": "ti-awr2243boost", "awr1843": "ti-awr1843boost", "iwr1843": "ti-awr1843boost"}
 _POSE_HELP = "pose {x: m, y: m, yaw_deg: deg} in the global frame (SPEC section 1: yaw CCW from +x; the reference radar at the origin has yaw_deg 90)"
 
 
@@ -125,14 +128,29 @@ def _walk(root: Path) -> list[_Found]:
             )
             dirnames[:] = []
             continue
+        for n in _dca1000_bins(names):
+            twin = n.replace("_Raw_0.bin", ".bin")
+            twins = [twin] if twin != n and twin in names else []
+            found.append(_Found("fmcw", "ti-dca1000", rel / n, {"twins": twins}))
         for n in sorted(filenames):
-            if n.endswith("_Raw_0.bin"):
-                found.append(_Found("fmcw", "ti-dca1000", rel / n, {"prefix": n[: -len("_Raw_0.bin")], "names": names}))
-            elif re.fullmatch(r"xethru_datafloat_.*\.dat", n):
+            if re.fullmatch(r"xethru_datafloat_.*\.dat", n):
                 found.append(_Found("uwb", "xethru-datafloat", rel / n))
             elif re.fullmatch(r"xethru_baseband_iq_.*\.dat", n):
                 found.append(_Found("uwb", "xethru-baseband-iq", rel / n))
     return found
+
+
+def _dca1000_bins(names: set[str]) -> list[str]:
+    """The first ``.bin`` of each DCA1000 capture in a folder: ``*_Raw_0.bin``, and any other ``*.bin``.
+
+    ``_Raw_1.bin``, ... continue their ``_Raw_0.bin``; a ``<prefix>.bin`` next to
+    ``<prefix>_Raw_0.bin`` is mmWave Studio's post-processed copy of that
+    recording, so only the ``_Raw_0.bin`` is drafted (a comment names the copy).
+    """
+    raw0 = {n for n in names if n.endswith("_Raw_0.bin")}
+    plain = {n for n in names if n.endswith(".bin") and not _RAW_N.fullmatch(n)}
+    plain -= {n for n in plain if n.replace(".bin", "_Raw_0.bin") in raw0}
+    return sorted(raw0 | plain)
 
 
 def _trial(rel: Path, used: set[str]) -> str:
@@ -258,24 +276,32 @@ class _Draft:
         self.capture(f, "x4", 0, options, comments)
 
     def dca1000(self, f: _Found) -> None:
-        prefix, names = f.info["prefix"], f.info["names"]
+        from radarflow.catalog.formats.dca1000 import discover
+        from radarflow.catalog.formats.ti_json import read_setup_json
+
+        try:
+            found = discover(self.root / f.path)  # what ingest finds for this path
+            setup = read_setup_json(found.setup) if found.setup else None
+        except FormatError as e:
+            self.notes.append(f"skipped {f.path.as_posix()}: {e}")
+            return
         model: str | Fill = Fill(f"the radar model, one of {', '.join(FMCW_MODELS)}")
-        setup = self.root / f.path.parent / f"{prefix}.setup.json"
-        comments = []
-        if setup.is_file():
-            try:
-                device = str(json.loads(setup.read_text()).get("mmWaveDevice", "")).lower()
-            except (OSError, ValueError, AttributeError):
-                device = ""
-            if device in _DEVICE_MODELS:
-                model = _DEVICE_MODELS[device]
-                comments.append(f"{setup.name}: mmWaveDevice {device!r}")
+        twin = "post-processed copy of this recording; not drafted"
+        comments = [f"{t} next to it looks like a {twin}" for t in f.info["twins"]]
+        device = str(setup.device or "").lower() if setup else ""
+        if device in _DEVICE_MODELS:
+            model = _DEVICE_MODELS[device]
+            comments.append(f"{found.setup.name}: mmWaveDevice {device!r}")
+        elif device:
+            comments.append(f"{found.setup.name}: mmWaveDevice {device!r} is not a radarflow model; give the board's")
         radar = self.radars[self.radar("radar", model)]
         if isinstance(radar.model, Fill) and not isinstance(model, Fill):
             radar.model = model
         options: dict[str, Any] = {}
-        if f"{prefix}.mmwave.json" not in names:
+        if found.mmwave is None:
             options["mmwave_json"] = Fill(f"the mmWave Studio .mmwave.json of {f.path.name} (not found next to it)")
+        else:
+            comments.append(f"config: {found.mmwave.name}" + (f", {found.setup.name}" if found.setup else ""))
         self.capture(f, "radar", 0, options, comments)
 
     def cascade(self, f: _Found) -> None:
@@ -403,7 +429,7 @@ def draft_manifest(folder: Path) -> tuple[str, list[str]]:
     if not found:
         raise FormatError(
             f"no recordings found in {str(root)!r}; looked for MulDar folders (configs.yml + radar_<idx>.bin), "
-            f"xethru_datafloat_*.dat / xethru_baseband_iq_*.dat, *_Raw_0.bin and master_*_data.bin folders"
+            f"xethru_datafloat_*.dat / xethru_baseband_iq_*.dat, DCA1000 *.bin (*_Raw_0.bin, adc_data.bin) and master_*_data.bin folders"
         )
     n_fmcw = sum(f.kind == "fmcw" for f in found)
     kind = "fmcw" if n_fmcw >= len(found) - n_fmcw else "uwb"

@@ -25,7 +25,20 @@ TI's ``rawDataReader.m`` / ``readDCA1000*.m`` / ``recorddatarecv.cpp``):
   header (the UDP header ``u32 seq | u48 byte_count``, fixed 1456-byte
   payloads but the last) is read too.  Gaps in the byte count are dropped
   packets: they are zero-filled, counted in ``part.stats["dropped_packets"]``
-  and every frame they touch gets ``frame_valid = False``.
+  (and a ``dropped_packets_warning`` note) and every frame they touch gets
+  ``frame_valid = False``.  A packet repeated byte for byte is skipped
+  (``stats["duplicate_packets"]``); two different packets for the same bytes
+  are refused.
+* RX: the stream holds the enabled RX only (``rxChannelEn`` bits, ascending);
+  ``extra_attrs["rx_channels"]`` gives their element-table RX indices.
+* The reader implements the two layouts above only: ``chInterleave``, when the
+  mmwave.json states it, must match the lane count; ``transferFmtPkt0`` must be
+  ``0x1`` (ADC only); setup.json ``lvdsMode`` / ``dataFormatMode`` must agree
+  with mmwave.json ``laneEn`` / ``b2AdcBits`` (option ``lanes`` settles lanes).
+* ``numFrames = 0`` (infinite capture, stopped by hand): a headerless file
+  that ends mid-frame is read to its last whole frame, with a
+  ``truncated_frame_warning`` note.  Notes whose key ends in ``_warning`` are
+  printed by ``radarflow ingest``.
 
 Readers return ``I + jQ`` as complex64 in ADC counts, which is the SPEC
 section 1 sign (a positive delay gives a positive beat frequency).  Real
@@ -349,29 +362,44 @@ def _packet_table(path: Path, fi: int, hdr: int) -> np.ndarray:
     return np.concatenate(rows) if rows else np.zeros((0, 5), np.int64)
 
 
-def _headered_stream(files: list[Path], hdr: int, expected: int | None) -> tuple[_Stream, int]:
-    """Stream of a packet-headered capture and its dropped-packet count."""
+def _headered_stream(files: list[Path], hdr: int, expected: int | None) -> tuple[_Stream, int, int]:
+    """Stream of a packet-headered capture, its dropped and its (skipped) duplicated packet counts."""
     tab = np.concatenate([_packet_table(f, i, hdr) for i, f in enumerate(files)])
     if not len(tab):
         raise FormatError(f"capture {files[0].name!r} holds no packets")
     tab = tab[np.argsort(tab[:, 0], kind="stable")]
+    tab, duplicates = _skip_duplicates(tab, files)
     ends = tab[:, 0] + tab[:, 1]
-    overlap = np.nonzero(tab[1:, 0] < ends[:-1])[0]
+    overlap = np.nonzero(tab[1:, 0] < np.maximum.accumulate(ends)[:-1])[0]
     if len(overlap):
-        r = tab[overlap[0] + 1]
+        r, q = tab[overlap[0] + 1], tab[overlap[0]]
         raise FormatError(
-            f"capture {files[int(r[2])].name!r}: packet seq {int(r[4])} byte_count {int(r[0])} overlaps the previous packet "
-            "(duplicated packets); the header byte counts are corrupt"
+            f"capture {files[int(r[2])].name!r}: packet seq {int(r[4])} (byte_count {int(r[0])}, {int(r[1])} B) overlaps "
+            f"packet seq {int(q[4])} (byte_count {int(q[0])}) with different bytes, so the header byte counts are corrupt "
+            "or two recordings were mixed: re-copy the capture from the recording PC, or cut the conflicting packets out"
         )
-    size = int(ends[-1]) if expected is None else int(expected)
-    if size < ends[-1]:
+    size = int(ends.max()) if expected is None else int(expected)
+    if size < ends.max():
         raise FormatError(
-            f"capture {files[-1].name!r}: packets reach stream byte {int(ends[-1])} but the mmwave.json frames "
+            f"capture {files[-1].name!r}: packets reach stream byte {int(ends.max())} but the mmwave.json frames "
             f"hold {size} bytes; the capture is oversized, check numFrames"
         )
     stream = _Stream(files, tab[:, :4].copy(), size)
     dropped = sum(math.ceil((hi - lo) / PAYLOAD_BYTES) for lo, hi in stream.gaps())
-    return stream, dropped
+    return stream, dropped, duplicates
+
+
+def _skip_duplicates(tab: np.ndarray, files: list[Path]) -> tuple[np.ndarray, int]:
+    """Drop packets identical to the one before them (same seq, byte count, length and payload)."""
+    same = np.nonzero((tab[1:, 0] == tab[:-1, 0]) & (tab[1:, 1] == tab[:-1, 1]) & (tab[1:, 4] == tab[:-1, 4]))[0] + 1
+    drop = [i for i in same if _payload(tab[i], files) == _payload(tab[i - 1], files)]
+    return (np.delete(tab, drop, axis=0), len(drop)) if drop else (tab, 0)
+
+
+def _payload(row: np.ndarray, files: list[Path]) -> bytes:
+    with open(files[int(row[2])], "rb") as fh:
+        fh.seek(int(row[3]))
+        return fh.read(int(row[1]))
 
 
 # --------------------------------------------------------------------------- tx weights
@@ -408,6 +436,125 @@ def _only(folder: Path, pattern: str) -> Path | None:
     return hits[0] if len(hits) == 1 else None
 
 
+@dataclass(frozen=True)
+class Discovery:
+    """The files of one DCA1000 capture: ``.bin`` files in stream order, and its JSON sidecars (``None``: not found)."""
+
+    files: list[Path]
+    mmwave: Path | None
+    setup: Path | None
+    prefix: str
+
+
+def discover(path: Path, *, setup: Path | None = None, mmwave: Path | None = None) -> Discovery:
+    """Find a capture's ``.bin`` files and sidecars as ``ingest`` does (``manifest init`` uses it too).
+
+    ``path`` is a ``.bin`` file or a folder.  A folder's capture is the first
+    file its ``setup.json`` lists, else its single ``*_Raw_0.bin``, else its
+    single ``*.bin``.  ``<prefix>_Raw_0.bin`` pulls in ``_Raw_1.bin``, ...
+    The setup.json is ``setup``, ``<prefix>.setup.json`` or the folder's
+    single ``*.setup.json``; the mmwave.json is ``mmwave``,
+    ``<prefix>.mmwave.json``, the setup.json's ``configUsed`` (by file name)
+    or the folder's single ``*.mmwave.json``.
+    """
+    if path.is_dir():
+        folder = path
+        setup = setup or _only(folder, "*.setup.json")
+        first = None
+        if setup is not None:
+            cfg = read_setup_json(setup)
+            if cfg.files:
+                first = folder / Path(cfg.files[0].replace("\\", "/")).name
+        first = first or _only(folder, "*_Raw_0.bin") or _only(folder, "*.bin")
+        if first is None:
+            raise FormatError(
+                f"capture folder {str(path)!r} holds no single '*_Raw_0.bin' or '*.bin'; point path at the .bin file"
+            )
+    elif path.is_file():
+        folder, first = path.parent, path
+    else:
+        raise FormatError(f"capture {str(path)!r} does not exist; give the DCA1000 .bin file or its folder")
+    m = _RAW_RE.match(first.name)
+    if m:
+        prefix = m.group("prefix")
+        if m.group("n") != "0":
+            raise FormatError(f"capture {first.name!r} is not the first file; point path at {prefix}_Raw_0.bin")
+        files, k = [], 0
+        while (folder / f"{prefix}_Raw_{k}.bin").is_file():
+            files.append(folder / f"{prefix}_Raw_{k}.bin")
+            k += 1
+        later = sorted(int(_RAW_RE.match(p.name).group("n")) for p in folder.glob(f"{prefix}_Raw_*.bin") if _RAW_RE.match(p.name))
+        if later and later[-1] >= k:
+            raise FormatError(f"capture {prefix}_Raw_{k}.bin is missing but {prefix}_Raw_{later[-1]}.bin exists; the split capture is incomplete")
+    else:
+        prefix, files = first.stem, [first]
+        if not first.is_file():
+            raise FormatError(f"capture {str(first)!r} does not exist; check setup.json capturedFiles")
+    setup = setup or (folder / f"{prefix}.setup.json" if (folder / f"{prefix}.setup.json").is_file() else None)
+    setup = setup or _only(folder, "*.setup.json")
+    if mmwave is None and (folder / f"{prefix}.mmwave.json").is_file():
+        mmwave = folder / f"{prefix}.mmwave.json"
+    if mmwave is None and setup is not None:
+        used = read_setup_json(setup).config_used
+        if used and (folder / Path(used.replace("\\", "/")).name).is_file():
+            mmwave = folder / Path(used.replace("\\", "/")).name
+    return Discovery(files, mmwave or _only(folder, "*.mmwave.json"), setup, prefix)
+
+
+_FORMAT_MODE_BITS = {1: 0, 2: 1, 3: 2}  # DCA1000Config.dataFormatMode -> rlAdcOutCfg_t b2AdcBits
+_BITS = {0: 12, 1: 14, 2: 16}
+_DEVICES_OF_MODEL = {"ti-awr1843boost": {"awr1843", "iwr1843", "xwr1843"}, "ti-awr2243boost": {"awr2243"}}
+
+
+def _name(files: list[Path]) -> str:
+    return files[0].name if len(files) == 1 else f"{files[0].name} + {len(files) - 1} more"
+
+
+def _check_sample_format(dev: DeviceConfig, setup: SetupConfig | None, mmwave: Path) -> None:
+    """16-bit ADC-only data, with setup.json's ``dataFormatMode`` agreeing with the mmwave.json bits."""
+    if setup is not None and setup.data_format_mode is not None and _FORMAT_MODE_BITS[setup.data_format_mode] != dev.adc_bits:
+        mode = setup.data_format_mode
+        raise FormatError(
+            f"{setup.path.name!r} DCA1000Config.dataFormatMode {mode!r} ({_BITS[_FORMAT_MODE_BITS[mode]]} bit) disagrees with "
+            f"{mmwave.name!r} rlAdcOutCfg_t.fmt.b2AdcBits {dev.adc_bits!r} ({_BITS.get(dev.adc_bits, '?')} bit); "
+            "fix the file that does not match the recording"
+        )
+    if dev.adc_bits != 2:
+        raise FormatError(f"{mmwave.name!r}: rlAdcOutCfg_t.fmt.b2AdcBits is {dev.adc_bits!r}; only 16-bit captures (2) are supported")
+    if dev.adc_fmt not in (0, 1, 2):
+        raise FormatError(f"{mmwave.name!r}: rlAdcOutCfg_t.fmt.b2AdcOutFmt is {dev.adc_fmt!r}; valid: 0 real, 1 complex1x, 2 complex2x")
+    if dev.transfer_fmt_pkt0 != 1:
+        raise FormatError(
+            f"{mmwave.name!r}: rawDataCaptureConfig.rlDevDataPathCfg_t.transferFmtPkt0 is {hex(dev.transfer_fmt_pkt0)}; "
+            "only ADC-only data (0x1) is supported (CP/CQ words would be read as samples): re-record with transferFmtPkt0 0x1"
+        )
+
+
+def _rx_channels(dev: DeviceConfig, mmwave: Path, model: str) -> list[int]:
+    """Element-table RX index of each enabled RX, in ADC stream order (``rxChannelEn`` bit b = ``RX<b>``, ascending)."""
+    names = element_table(model).rx_names
+    bits = [b for b in range(dev.rx_mask.bit_length()) if dev.rx_mask >> b & 1]
+    bad = [b for b in bits if f"RX{b}" not in names]
+    if bad:
+        raise FormatError(
+            f"{mmwave.name!r}: rlChanCfg_t.rxChannelEn {hex(dev.rx_mask)} enables RX{bad[0]}, which model {model!r} "
+            f"does not have ({', '.join(names)}); fix rxChannelEn"
+        )
+    return [names.index(f"RX{b}") for b in bits]
+
+
+def _device_warning(setup: SetupConfig | None, model: str) -> str | None:
+    """A note when setup.json's ``mmWaveDevice`` is not the manifest model's chip."""
+    device = str(setup.device).strip().lower() if setup is not None and setup.device else ""
+    if not device or device in _DEVICES_OF_MODEL[model]:
+        return None
+    return (
+        f"{setup.path.name!r}: mmWaveDevice is {setup.device!r} but the manifest radar model is {model!r}; "
+        f"the {model} antenna table was assumed, so element positions and angles are wrong unless the board "
+        "has that layout: fix the radar's model in the manifest"
+    )
+
+
 @register
 class Dca1000Reader:
     """Reader of one DCA1000 capture (``format: ti-dca1000``); see the module notes for the layouts."""
@@ -431,59 +578,18 @@ class Dca1000Reader:
     def _discover(self) -> tuple[list[Path], Path, Path | None]:
         if self._files is not None:
             return self._files
-        path = self.base_dir / self.capture.path
-        setup_opt = self.options.get("setup_json")
-        setup = self.base_dir / setup_opt if setup_opt else None
-        if path.is_dir():
-            folder = path
-            setup = setup or _only(folder, "*.setup.json")
-            first = None
-            if setup is not None:
-                cfg = read_setup_json(setup)
-                if cfg.files:
-                    first = folder / Path(cfg.files[0].replace("\\", "/")).name
-            first = first or _only(folder, "*_Raw_0.bin") or _only(folder, "*.bin")
-            if first is None:
-                raise FormatError(
-                    f"capture folder {str(path)!r} holds no single '*_Raw_0.bin' or '*.bin'; point path at the .bin file"
-                )
-        elif path.is_file():
-            folder, first = path.parent, path
-        else:
-            raise FormatError(f"capture {str(path)!r} does not exist; give the DCA1000 .bin file or its folder")
-        m = _RAW_RE.match(first.name)
-        if m:
-            prefix = m.group("prefix")
-            if m.group("n") != "0":
-                raise FormatError(f"capture {first.name!r} is not the first file; point path at {prefix}_Raw_0.bin")
-            files, k = [], 0
-            while (folder / f"{prefix}_Raw_{k}.bin").is_file():
-                files.append(folder / f"{prefix}_Raw_{k}.bin")
-                k += 1
-            later = sorted(int(_RAW_RE.match(p.name).group("n")) for p in folder.glob(f"{prefix}_Raw_*.bin") if _RAW_RE.match(p.name))
-            if later and later[-1] >= k:
-                raise FormatError(f"capture {prefix}_Raw_{k}.bin is missing but {prefix}_Raw_{later[-1]}.bin exists; the split capture is incomplete")
-        else:
-            prefix, files = first.stem, [first]
-            if not first.is_file():
-                raise FormatError(f"capture {str(first)!r} does not exist; check setup.json capturedFiles")
-        setup = setup or (folder / f"{prefix}.setup.json" if (folder / f"{prefix}.setup.json").is_file() else None)
-        setup = setup or _only(folder, "*.setup.json")
-        mm_opt = self.options.get("mmwave_json")
-        mmwave = self.base_dir / mm_opt if mm_opt else None
-        if mmwave is None and (folder / f"{prefix}.mmwave.json").is_file():
-            mmwave = folder / f"{prefix}.mmwave.json"
-        if mmwave is None and setup is not None:
-            used = read_setup_json(setup).config_used
-            if used and (folder / Path(used.replace("\\", "/")).name).is_file():
-                mmwave = folder / Path(used.replace("\\", "/")).name
-        mmwave = mmwave or _only(folder, "*.mmwave.json")
-        if mmwave is None:
+        setup_opt, mm_opt = self.options.get("setup_json"), self.options.get("mmwave_json")
+        found = discover(
+            self.base_dir / self.capture.path,
+            setup=self.base_dir / setup_opt if setup_opt else None,
+            mmwave=self.base_dir / mm_opt if mm_opt else None,
+        )
+        if found.mmwave is None:
             raise FormatError(
-                f"capture {files[0].name!r}: no {prefix}.mmwave.json next to it; give option mmwave_json "
+                f"capture {found.files[0].name!r}: no {found.prefix}.mmwave.json next to it; give option mmwave_json "
                 "(the mmWave Studio config the capture used)"
             )
-        self._files = (files, mmwave, setup)
+        self._files = (found.files, found.mmwave, found.setup)
         return self._files
 
     def sources(self) -> list[Path]:
@@ -496,19 +602,27 @@ class Dca1000Reader:
         cfg = read_mmwave_json(mmwave)
         return cfg, (read_setup_json(setup) if setup else None)
 
+    def _lanes(self, dev: DeviceConfig, setup: SetupConfig | None, mmwave: Path) -> tuple[Any, str]:
+        """The LVDS lane count and where it came from (option, setup.json, mmwave.json, model default)."""
+        if self.options.get("lanes") is not None:
+            return self.options["lanes"], "option lanes"
+        json_lanes = dev.n_lanes if dev.lane_mask else None
+        setup_lanes = {1: 4, 2: 2}[setup.lvds_mode] if setup is not None and setup.lvds_mode is not None else None
+        if json_lanes is not None and setup_lanes is not None and json_lanes != setup_lanes:
+            raise FormatError(
+                f"{setup.path.name!r} DCA1000Config.lvdsMode {setup.lvds_mode!r} ({setup_lanes} lanes) disagrees with "
+                f"{mmwave.name!r} rlDevLaneEnable_t.laneEn {hex(dev.lane_mask)} ({json_lanes} lanes); "
+                "fix the file that is wrong, or give option lanes: 2 or 4"
+            )
+        if setup_lanes is not None:
+            return setup_lanes, f"{setup.path.name!r} DCA1000Config.lvdsMode"
+        if json_lanes is not None:
+            return json_lanes, f"{mmwave.name!r} rlDevLaneEnable_t.laneEn {hex(dev.lane_mask)}"
+        return _DEFAULT_LANES[self.model], f"the {self.model} default"
+
     def _layout(self, dev: DeviceConfig, setup: SetupConfig | None, mmwave: Path, n_sample: int) -> Layout:
-        if dev.adc_bits != 2:
-            raise FormatError(f"{mmwave.name!r}: rlAdcOutCfg_t.fmt.b2AdcBits is {dev.adc_bits!r}; only 16-bit captures (2) are supported")
-        if dev.adc_fmt not in (0, 1, 2):
-            raise FormatError(f"{mmwave.name!r}: rlAdcOutCfg_t.fmt.b2AdcOutFmt is {dev.adc_fmt!r}; valid: 0 real, 1 complex1x, 2 complex2x")
-        lanes = self.options.get("lanes")
-        src = "option lanes"
-        if lanes is None and setup is not None and setup.lvds_mode is not None:
-            lanes, src = {1: 4, 2: 2}[setup.lvds_mode], f"{setup.path.name!r} DCA1000Config.lvdsMode"
-        if lanes is None and dev.lane_mask:
-            lanes, src = dev.n_lanes, f"{mmwave.name!r} rlDevLaneEnable_t.laneEn {hex(dev.lane_mask)}"
-        if lanes is None:
-            lanes, src = _DEFAULT_LANES[self.model], f"the {self.model} default"
+        _check_sample_format(dev, setup, mmwave)
+        lanes, src = self._lanes(dev, setup, mmwave)
         if lanes not in (2, 4):
             raise FormatError(f"capture lanes from {src} is {lanes!r}; valid: 2 (xWR16/18/68xx) or 4 (xWR12/14/22xx)")
         iq_swap = self.options.get("iq_swap", dev.iq_swap)
@@ -523,6 +637,13 @@ class Dca1000Reader:
                 f"capture is 4-lane ({src}) but {mmwave.name!r} enables {lay.n_rx} RX (rxChannelEn {hex(dev.rx_mask)}); "
                 "the 4 lanes carry 4 RX: enable 4 RX or set lanes: 2"
             )
+        want = 1 if lanes == 2 else 0  # the two layouts TI's rawDataReader.m documents (module notes)
+        if src != "option lanes" and dev.ch_interleave is not None and dev.ch_interleave != want:
+            raise FormatError(
+                f"{mmwave.name!r}: rlDevDataFmtCfg_t.chInterleave is {dev.ch_interleave!r} but the capture is {lanes}-lane "
+                f"({src}); radarflow reads 2-lane captures non-interleaved (chInterleave 1) and 4-lane captures "
+                f"interleaved (chInterleave 0) only: fix the JSON if it is wrong, else re-record with chInterleave {want}"
+            )
         if lanes == 2 and lay.complex_output and n_sample % 2:
             raise FormatError(f"{mmwave.name!r}: numAdcSamples is {n_sample!r}; 2-lane complex captures need an even count")
         return lay
@@ -535,36 +656,23 @@ class Dca1000Reader:
         dev = cfg.devices[0]
         tab = tx_config_table(dev, mmwave)
         lay = self._layout(dev, setup, mmwave, tab.profile.n_samples)
-        fbytes = lay.frame_bytes
-        n_prog = dev.frame.n_frames
+        rx_channels = _rx_channels(dev, mmwave, self.model)
+        notes: dict[str, str] = {}
         hdr = self._header(files[0])
-        if hdr:
-            expected = n_prog * fbytes if n_prog > 0 else None
-            stream, dropped = _headered_stream(files, hdr, expected)
-            if expected is None and stream.size % fbytes:
-                stream.size = math.ceil(stream.size / fbytes) * fbytes
-                dropped = sum(math.ceil((hi - lo) / PAYLOAD_BYTES) for lo, hi in stream.gaps())
-        else:
-            stream, dropped = _headerless_stream(files), 0
-            total = stream.size
-            name = files[0].name if len(files) == 1 else f"{files[0].name} + {len(files) - 1} more"
-            if total == 0 or total % fbytes:
-                raise FormatError(
-                    f"capture {name!r} is {total:,} bytes".replace(",", " ")
-                    + f"; a frame is {fbytes:,} bytes".replace(",", " ")
-                    + f" ({lay.describe()}), so it is not a whole number of frames; the file is truncated or the "
-                    f"mmwave.json does not match (lanes, rx, samples, chirps)"
-                )
-            if n_prog > 0 and total // fbytes != n_prog:
-                what = "truncated" if total // fbytes < n_prog else "oversized"
-                raise FormatError(
-                    f"capture {name!r} holds {total // fbytes} frames of {fbytes} bytes but {mmwave.name!r} "
-                    f"numFrames is {n_prog}; the capture is {what}: re-copy it or fix numFrames"
-                )
+        stream, dropped, duplicates = self._stream(files, hdr, lay, dev.frame.n_frames, mmwave, notes)
+        fbytes = lay.frame_bytes
         n_frame = stream.size // fbytes
         valid = np.ones(n_frame, bool)
         for lo, hi in stream.gaps():
             valid[lo // fbytes : (hi - 1) // fbytes + 1] = False
+        if dropped:
+            notes["dropped_packets_warning"] = (
+                f"capture {_name(files)!r}: {dropped} packet(s) of {PAYLOAD_BYTES} B were lost and zero-filled; "
+                f"{int((~valid).sum())} of {n_frame} frames touch them and are marked frame_valid false"
+            )
+        device_note = _device_warning(setup, self.model)
+        if device_note:
+            notes["device_warning"] = device_note
         self._state = {"stream": stream, "layout": lay}
         masks = [ch.tx_enable for ch in tab.chirps]
         prof = tab.profile
@@ -593,11 +701,51 @@ class Dca1000Reader:
                 "header_bytes": hdr,
                 "frame_period_s": dev.frame.period_s,
                 "tx_enable": [hex(m) for m in masks],
+                "rx_channels": rx_channels,
                 "mmwave_json": mmwave.name,
+                **notes,
             },
-            stats={"dropped_packets": int(dropped)},
+            stats={"dropped_packets": int(dropped)} | ({"duplicate_packets": duplicates} if duplicates else {}),
         )
         return [part]
+
+    @staticmethod
+    def _stream(
+        files: list[Path], hdr: int, lay: Layout, n_prog: int, mmwave: Path, notes: dict[str, str]
+    ) -> tuple[_Stream, int, int]:
+        """The capture's stream (whole frames), dropped and duplicated packet counts; checks the size."""
+        fbytes = lay.frame_bytes
+        if hdr:
+            expected = n_prog * fbytes if n_prog > 0 else None
+            stream, dropped, duplicates = _headered_stream(files, hdr, expected)
+            if expected is None and stream.size % fbytes:
+                stream.size = math.ceil(stream.size / fbytes) * fbytes
+                dropped = sum(math.ceil((hi - lo) / PAYLOAD_BYTES) for lo, hi in stream.gaps())
+            return stream, dropped, duplicates
+        stream = _headerless_stream(files)
+        total, name = stream.size, _name(files)
+        if total and total % fbytes and n_prog == 0 and total >= fbytes:
+            stream.size = total // fbytes * fbytes
+            notes["truncated_frame_warning"] = (
+                f"capture {name!r}: numFrames is 0 (an infinite capture, stopped by hand) and the file ends "
+                f"{total % fbytes} bytes into frame {total // fbytes}; that partial frame is left out "
+                f"({total // fbytes} whole frames of {fbytes} bytes are read)"
+            )
+            return stream, 0, 0
+        if total == 0 or total % fbytes:
+            raise FormatError(
+                f"capture {name!r} is {total:,} bytes".replace(",", " ")
+                + f"; a frame is {fbytes:,} bytes".replace(",", " ")
+                + f" ({lay.describe()}), so it is not a whole number of frames; the file is truncated or the "
+                f"mmwave.json does not match (lanes, rx, samples, chirps)"
+            )
+        if n_prog > 0 and total // fbytes != n_prog:
+            what = "truncated" if total // fbytes < n_prog else "oversized"
+            raise FormatError(
+                f"capture {name!r} holds {total // fbytes} frames of {fbytes} bytes but {mmwave.name!r} "
+                f"numFrames is {n_prog}; the capture is {what}: re-copy it or fix numFrames"
+            )
+        return stream, 0, 0
 
     def _header(self, first: Path) -> int:
         opt = self.options.get("headered")

@@ -110,12 +110,13 @@ class DeviceConfig:
     adc_bits: int
     adc_fmt: int  # 0 real, 1 complex1x, 2 complex2x
     iq_swap: int
-    ch_interleave: int
+    ch_interleave: int | None  # rlDevDataFmtCfg_t.chInterleave (0 interleaved, 1 not); None: not in the file
     lane_mask: int
     profiles: dict[int, Profile]
     chirps: list[Chirp]
     frame: FrameConfig
     waveform: str = "singleFrameChirp"
+    transfer_fmt_pkt0: int = 1  # rlDevDataPathCfg_t.transferFmtPkt0: 0x1 = ADC data only
 
     @property
     def n_rx(self) -> int:
@@ -159,6 +160,7 @@ class SetupConfig:
     file_base_path: str | None
     files: list[str] = field(default_factory=list)
     lvds_mode: int | None = None  # DCA1000 CLI: 1 = 4 lanes, 2 = 2 lanes
+    data_format_mode: int | None = None  # DCA1000 CLI: 1 = 12 bit, 2 = 14 bit, 3 = 16 bit
 
 
 # --------------------------------------------------------------------------- helpers
@@ -335,6 +337,8 @@ def _parse_device(dev: dict, file: Path, where: str, default_id: int) -> DeviceC
     wraw = f"{where}.rawDataCaptureConfig"
     fmt_cfg = _get(raw, "rlDevDataFmtCfg_t", file, wraw, (dict,), default={})
     lane_cfg = _get(raw, "rlDevLaneEnable_t", file, wraw, (dict,), default={})
+    path_cfg = _get(raw, "rlDevDataPathCfg_t", file, wraw, (dict,), default={})
+    wpath = f"{wraw}.rlDevDataPathCfg_t"
     return DeviceConfig(
         device_id=_get(dev, "mmWaveDeviceId", file, where, (int,), default=default_id),
         rx_mask=_mask(_get(chan, "rxChannelEn", file, f"{wr}.rlChanCfg_t", (str, int)), file, f"{wr}.rlChanCfg_t.rxChannelEn"),
@@ -342,12 +346,13 @@ def _parse_device(dev: dict, file: Path, where: str, default_id: int) -> DeviceC
         adc_bits=_get(adc, "b2AdcBits", file, f"{wr}.rlAdcOutCfg_t.fmt", (int,)),
         adc_fmt=_get(adc, "b2AdcOutFmt", file, f"{wr}.rlAdcOutCfg_t.fmt", (int,)),
         iq_swap=_get(fmt_cfg, "iqSwapSel", file, f"{wraw}.rlDevDataFmtCfg_t", (int,), default=0),
-        ch_interleave=_get(fmt_cfg, "chInterleave", file, f"{wraw}.rlDevDataFmtCfg_t", (int,), default=1),
+        ch_interleave=_get(fmt_cfg, "chInterleave", file, f"{wraw}.rlDevDataFmtCfg_t", (int,), default=None),
         lane_mask=_mask(_get(lane_cfg, "laneEn", file, f"{wraw}.rlDevLaneEnable_t", (str, int), default=0), file, f"{wraw}.rlDevLaneEnable_t.laneEn"),
         profiles=profiles,
         chirps=chirp_list,
         frame=_parse_frame(rf, file, wr),
         waveform=str(rf.get("waveformType", "singleFrameChirp")),
+        transfer_fmt_pkt0=_mask(_get(path_cfg, "transferFmtPkt0", file, wpath, (str, int), default=1), file, f"{wpath}.transferFmtPkt0"),
     )
 
 
@@ -389,6 +394,9 @@ def read_setup_json(path: str | Path) -> SetupConfig:
     lvds = dca.get("lvdsMode")
     if lvds is not None and lvds not in (1, 2):
         raise FormatError(f"{path.name!r}: DCA1000Config.lvdsMode is {lvds!r}; valid: 1 (4 lanes), 2 (2 lanes)")
+    fmt_mode = dca.get("dataFormatMode")
+    if fmt_mode is not None and (fmt_mode not in (1, 2, 3) or isinstance(fmt_mode, bool)):
+        raise FormatError(f"{path.name!r}: DCA1000Config.dataFormatMode is {fmt_mode!r}; valid: 1 (12 bit), 2 (14 bit), 3 (16 bit)")
     mode = dca.get("dataLoggingMode")
     if mode is not None and mode != "raw":
         raise FormatError(f"{path.name!r}: DCA1000Config.dataLoggingMode is {mode!r}; only 'raw' captures are supported")
@@ -401,6 +409,7 @@ def read_setup_json(path: str | Path) -> SetupConfig:
         file_base_path=cap.get("fileBasePath") if isinstance(cap, dict) else None,
         files=files,
         lvds_mode=lvds,
+        data_format_mode=fmt_mode,
     )
 
 
@@ -506,8 +515,9 @@ def device_dict(d: DeviceConfig) -> dict:
         "mmWaveDeviceId": d.device_id,
         "rfConfig": rf,
         "rawDataCaptureConfig": {
-            "rlDevDataFmtCfg_t": {"iqSwapSel": d.iq_swap, "chInterleave": d.ch_interleave},
-            "rlDevDataPathCfg_t": {"intfSel": 1, "transferFmtPkt0": "0x1", "transferFmtPkt1": "0x0"},
+            "rlDevDataFmtCfg_t": {"iqSwapSel": d.iq_swap}
+            | ({} if d.ch_interleave is None else {"chInterleave": d.ch_interleave}),
+            "rlDevDataPathCfg_t": {"intfSel": 1, "transferFmtPkt0": hex(d.transfer_fmt_pkt0), "transferFmtPkt1": "0x0"},
             "rlDevLaneEnable_t": {"laneEn": hex(d.lane_mask)},
         },
         "monitoringConfig": {},

@@ -387,3 +387,28 @@ def test_headered_first_and_last_packet_lost_infinite_frames(tmp_path):
     tail = out[:, 3].transpose(1, 0, 2, 3).reshape(-1)  # stream order: loop, chirp, rx, sample
     lost = (6144 - 4 * 1456) // 4  # complex samples of the lost short packet
     assert np.all(tail[-lost:] == 0) and np.all(tail[:-lost] != 0)
+
+
+@pytest.mark.parametrize("mask", [0x1, 0x3, 0x7, 0xB])
+def test_fewer_rx_channels_read_exactly_with_their_elements(tmp_path, mask):
+    """rxChannelEn with 1-3 RX: the stream holds only the enabled RX, ascending; rx_channels names their elements."""
+    bits = [b for b in range(4) if mask >> b & 1]
+    x = known_signal(len(bits))
+    (tmp_path / "adc_data.bin").write_bytes(ti_bytes(x, lanes=2))
+    j = mmwave_json(tmp_path, "adc_data", n_rx=len(bits))
+    data = json.loads(j.read_text())
+    data["mmWaveDevices"]["rfConfig"]["rlChanCfg_t"]["rxChannelEn"] = hex(mask)
+    j.write_text(json.dumps(data))
+    _, part, out = read_all(tmp_path, "adc_data.bin")
+    assert part.n_rx == len(bits) and part.extra_attrs["rx_channels"] == bits
+    np.testing.assert_array_equal(out, expected(x))
+
+
+def test_rx_channel_the_model_lacks_is_refused(tmp_path):
+    _good(tmp_path)
+    j = tmp_path / "adc_data.mmwave.json"
+    data = json.loads(j.read_text())
+    data["mmWaveDevices"]["rfConfig"]["rlChanCfg_t"]["rxChannelEn"] = "0x17"  # RX0-2 and RX4
+    j.write_text(json.dumps(data))
+    with pytest.raises(FormatError, match=r"rxChannelEn 0x17 enables RX4, which model 'ti-awr1843boost' does not have"):
+        read_all(tmp_path, "adc_data.bin")
