@@ -882,7 +882,7 @@ def _fmcw_constants(m: Manifest, radars, cells: list[Cell], errors: list[str]):
         "pose_xy": np.zeros((nr, n_pose, 2)),
         "pose_yaw_deg": np.zeros((nr, n_pose)),
         "radar_model": np.array([r.model for r in radars], dtype=object),
-        "rx_pos": np.stack([t.rx_pos for t in tables]),
+        "rx_pos": _stack_rx([_rx_rows(t, r, cells, errors) for t, r in zip(tables, radars)], radars, errors),
         "tx_pos": np.stack([np.pad(t.tx_pos, ((0, n_tx - t.n_tx), (0, 0))) for t in tables]),
         "tx_elevated": np.stack([np.pad(t.tx_elevated, (0, n_tx - t.n_tx)) for t in tables]),
         "tx_config_radar": np.asarray(tx_config_radar, np.int64),
@@ -891,6 +891,34 @@ def _fmcw_constants(m: Manifest, radars, cells: list[Cell], errors: list[str]):
         static["beam_azimuth_deg"] = np.asarray(beams, float)
     _poses(radars, static)
     return out, static
+
+
+def _stack_rx(rows: list[np.ndarray], radars, errors: list[str]) -> np.ndarray:
+    """(radar, rx, 3); the experiment's ``rx`` dimension is shared, so every radar must hold as many RX."""
+    counts = {r.name: len(x) for r, x in zip(radars, rows)}
+    if len(set(counts.values())) > 1:
+        errors.append(f"radars hold different numbers of RX channels {counts}; enable as many RX on each "
+                      "(rxChannelEn), or ingest them as separate experiments")
+        n = min(counts.values())
+        rows = [x[:n] for x in rows]
+    return np.stack(rows)
+
+
+def _rx_rows(table, radar, cells: list[Cell], errors: list[str]) -> np.ndarray:
+    """The element-table RX rows a radar's captures hold, in stream order (``extra_attrs['rx_channels']``, else all)."""
+    chans = [(c, c.part.extra_attrs.get("rx_channels")) for c in cells if c.part.radar == radar.name]
+    chans = [(c, list(x)) for c, x in chans if x is not None]
+    if not chans:
+        return table.rx_pos
+    (c0, first), *rest = chans
+    for c, x in rest:
+        if x != first:
+            errors.append(
+                f"captures[{c.capture_index}]: rx channels {x} differ from captures[{c0.capture_index}]'s {first}; "
+                "every capture of one radar must enable the same RX"
+            )
+            break
+    return table.rx_pos[first]
 
 
 def _uwb_constants(m: Manifest, radars, cells: list[Cell], errors: list[str]):

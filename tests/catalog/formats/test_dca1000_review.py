@@ -243,3 +243,21 @@ def test_manifest_init_drafts_one_capture_for_a_raw_file_and_its_processed_copy(
     text, _ = draft_manifest(tmp_path)
     assert [c["path"] for c in yaml.safe_load(text)["captures"]] == ["cap_Raw_0.bin"]
     assert "cap.bin next to it looks like a post-processed copy" in text
+
+
+# --------------------------------------------------------------------------- 1: fewer RX, in the store
+
+
+def test_a_three_rx_capture_stores_the_enabled_elements(tmp_path):
+    """rxChannelEn 0xB (RX0, RX1, RX3): ingest failed with an xarray size clash; rx_pos now holds those rows."""
+    from radarflow.schemas.conventions import element_table
+
+    iq = _iq()[:, :, :, :3]
+    _capture(tmp_path, iq)
+    _edit(tmp_path / "cap.mmwave.json",
+          lambda d: _dev(d)["rfConfig"]["rlChanCfg_t"].__setitem__("rxChannelEn", "0xB"))
+    store = Store(tmp_path / "store")
+    store.ingest(_manifest(tmp_path))
+    ds = store.open("rev")
+    np.testing.assert_array_equal(ds["rx_pos"].values[0], element_table("ti-awr1843boost").rx_pos[[0, 1, 3]])
+    assert ds.sizes["rx"] == 3
