@@ -173,3 +173,31 @@ def explain(loc: Location, run_key: str) -> dict:
         "data_version": data,
         "created_utc": str(created),
     }
+
+
+def sweep_run_keys(loc: Location, sweep_id: str) -> list[str] | None:
+    """The run keys of the sweep's latest complete run (``results/sweeps/<id>.json``); ``None`` when there is
+    no such record (ad-hoc runs, a sweep still running or interrupted, a record from before 2026-12-21).
+
+    A sweep's partition keeps every run it ever wrote; after an edited spec or scene file, the runs the
+    current spec no longer makes would otherwise be pooled with its current ones.
+    """
+    parts = ("results", "sweeps", f"{sweep_id}.json")
+    if not SWEEP_ID_RE.match(sweep_id) or not loc.exists(*parts):
+        return None
+    rec = loc.read_json(*parts)
+    keys = rec.get("run_keys")
+    return list(keys) if rec.get("status") == "complete" and isinstance(keys, list) else None
+
+
+def current_runs_clause(con, loc: Location, sweep_id: str | None, all_runs: bool, where: str,
+                        args: list) -> tuple[str, list, int]:
+    """For a query over ``metrics WHERE true {where}`` of one sweep: the SQL that keeps only the runs of its
+    latest complete run (``" AND list_contains(?, run_key)"``), its argument, and how many runs it leaves out.
+    Nothing is added with ``all_runs``, without ``sweep_id``, or when :func:`sweep_run_keys` is ``None``."""
+    keys = None if all_runs or not sweep_id else sweep_run_keys(loc, sweep_id)
+    if keys is None:
+        return "", [], 0
+    left = con.execute(f"SELECT count(DISTINCT run_key) FROM metrics WHERE true {where} AND NOT list_contains(?, run_key)",
+                       [*args, keys]).fetchone()[0]
+    return " AND list_contains(?, run_key)", [keys], int(left)

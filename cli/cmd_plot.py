@@ -8,6 +8,7 @@ from typing import Annotated
 import typer
 
 from radarflow.cli.common import (
+    AllRunsOpt,
     CodeVersionOpt,
     DebugOpt,
     JsonOpt,
@@ -78,6 +79,7 @@ def register(app: typer.Typer) -> None:
         experiment: Annotated[str | None, typer.Option("--experiment", "-e")] = None,
         sweep_id: Annotated[str | None, typer.Option("--sweep-id", help="Only this results partition.")] = None,
         code_version: CodeVersionOpt = None,
+        all_runs: AllRunsOpt = False,
         out: OutOpt = Path("plots"),
         store: StoreOpt = None,
         json_out: JsonOpt = False,
@@ -85,11 +87,12 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Empirical CDF of a metric per variant (like Hydra Fig. 13d, TTW Fig. 3).
 
-        Runs of every code version are pooled unless `--code-version` picks one, as in `results summary`.
+        Runs of every code version are pooled unless `--code-version` picks one, and a sweep's runs that its
+        spec no longer makes are left out unless `--all-runs`, as in `results summary`.
         """
         from radarflow.catalog.store import Store
         from radarflow.flows.plots import plot_cdf
 
         path = plot_cdf(Store(store_root(store)), algorithm, out, metric=metric, experiment=experiment, sweep_id=sweep_id,
-                        code_version=code_version_filter(code_version))
+                        code_version=code_version_filter(code_version), all_runs=all_runs)
         emit(str(path), json_out, str(path))

@@ -7,6 +7,7 @@ from typing import Annotated
 import typer
 
 from radarflow.cli.common import (
+    AllRunsOpt,
     CodeVersionOpt,
     DebugOpt,
     JsonOpt,
@@ -14,6 +15,7 @@ from radarflow.cli.common import (
     code_version_filter,
     emit,
     handle_errors,
+    info,
     store_root,
 )
 
@@ -104,6 +106,7 @@ def register(app: typer.Typer) -> None:
         algorithm: Annotated[str | None, typer.Option("--algorithm", "-a")] = None,
         sweep_id: Annotated[str | None, typer.Option("--sweep-id", help="Only this results partition.")] = None,
         code_version: CodeVersionOpt = None,
+        all_runs: AllRunsOpt = False,
         by_params: Annotated[bool, typer.Option(
             "--by-params", help="One row per parameter set (params_json) instead of pooling them.")] = False,
         store: StoreOpt = None,
@@ -119,12 +122,14 @@ def register(app: typer.Typer) -> None:
         between the sets (`--json` gives each set's full params_json).
 
         Runs of every code version are pooled unless `--code-version` picks one (a rerun after a code
-        change adds rows under new run keys).
+        change adds rows under new run keys). With `--sweep-id`, only the runs of the sweep's latest complete
+        run count (a note says how many earlier ones are left out); `--all-runs` pools them all.
         """
         from radarflow.catalog import results as rs
         from radarflow.catalog.storage import Location
 
-        con = rs.connect(Location.parse(store_root(store)))
+        loc = Location.parse(store_root(store))
+        con = rs.connect(loc)
         # a misspelt name is an error, not "(no rows)"; a code version without runs (yet) is an empty answer
         rs.require_known(con, "metrics", experiment=experiment, algorithm=algorithm, sweep_id=sweep_id)
         where, args = "", []
@@ -133,6 +138,10 @@ def register(app: typer.Typer) -> None:
             if val:
                 where += f" AND {col} = ?"
                 args.append(val)
+        current, current_args, left = rs.current_runs_clause(con, loc, sweep_id, all_runs, where, args)
+        if left:
+            info(f"note: {left} earlier runs of sweep {sweep_id!r} that its spec no longer makes are left out; --all-runs includes them")
+        where, args = where + current, args + current_args
         cur = con.execute(SUMMARY_SQL.format(where=where, extra_cols=", params_json" if by_params else ""), args)
         cols, rows = [d[0] for d in cur.description], cur.fetchall()
         records = [dict(zip(cols, r)) for r in rows]

@@ -28,6 +28,11 @@ CodeVersionOpt = Annotated[
     str | None,
     typer.Option("--code-version", help="Only the runs of this code version (`current`: this checkout's)."),
 ]
+AllRunsOpt = Annotated[
+    bool,
+    typer.Option("--all-runs", help="With --sweep-id: also the runs its spec no longer makes (an edited spec or "
+                 "scene file); by default only the runs of the sweep's latest complete run."),
+]
 SchedulerOpt = Annotated[
     str | None,
     typer.Option("--scheduler", help="Address of a running dask.distributed scheduler (tcp://host:port)."),

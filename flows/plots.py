@@ -328,11 +328,13 @@ HEADLINE_METRIC = {"hydra": "localization_error", "mpl": "chamfer", "muldar": "c
 
 
 def plot_cdf(store: Store, algorithm: str, out: Path, *, metric: str | None = None, experiment: str | None = None,
-             sweep_id: str | None = None, code_version: str | None = None) -> Path:
+             sweep_id: str | None = None, code_version: str | None = None, all_runs: bool = False) -> Path:
     """Empirical CDF of a metric per variant (Hydra Fig. 13d, TTW Fig. 3).
 
     ``experiment``, ``sweep_id`` and ``code_version`` select rows; a name that no row has (a misspelt
-    sweep id, an unknown metric) raises ``ValueError`` listing the known ones.
+    sweep id, an unknown metric) raises ``ValueError`` listing the known ones.  With ``sweep_id``, only the
+    runs of the sweep's latest complete run are drawn unless ``all_runs``
+    (:func:`radarflow.catalog.results.current_runs_clause`).
     """
     if algorithm not in HEADLINE_METRIC:
         raise ValueError(rs.unknown_value("unknown algorithm", algorithm, HEADLINE_METRIC, label="valid"))
@@ -342,17 +344,18 @@ def plot_cdf(store: Store, algorithm: str, out: Path, *, metric: str | None = No
     if metric not in metrics:
         raise ValueError(rs.unknown_value("unknown metric", metric, metrics, label="valid"))
     rs.require_known(con, "metrics", experiment=experiment, sweep_id=sweep_id)
-    sql = "SELECT variant, value, unit FROM metrics WHERE algorithm = ? AND metric = ? AND isfinite(value)"
-    args, chosen = [algorithm, metric], []
+    where, args, chosen = " AND algorithm = ? AND metric = ? AND isfinite(value)", [algorithm, metric], []
     for col, val in (("experiment", experiment), ("sweep_id", sweep_id), ("code_version", code_version)):
         if val:
-            sql += f" AND {col} = ?"
+            where += f" AND {col} = ?"
             args.append(val)
             chosen.append(f"{col} {val!r}")
-    rows = con.execute(sql, args).fetchall()
+    current, current_args, _ = rs.current_runs_clause(con, store.loc, sweep_id, all_runs, where, args)
+    sql = "SELECT variant, value, unit FROM metrics WHERE true" + where
+    rows = con.execute(sql + current, args + current_args).fetchall()
     if not rows:
-        where = f" with {', '.join(chosen)}" if chosen else ""
-        raise ValueError(f"no finite {metric!r} values for {algorithm}{where}; run it first (radarflow run {algorithm} ...)")
+        picked = f" with {', '.join(chosen)}" if chosen else ""
+        raise ValueError(f"no finite {metric!r} values for {algorithm}{picked}; run it first (radarflow run {algorithm} ...)")
     units = sorted({r[2] for r in rows if r[2]})
     unit = f" {units[0]}" if len(units) == 1 else ""
     fig, ax = plt.subplots(figsize=(6, 4.5))

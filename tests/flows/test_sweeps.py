@@ -143,6 +143,21 @@ def test_sweep_runs_on_dask_and_resumes(uwb_store, tmp_path):
     assert smaller["tasks"] == 2 and smaller["stale_runs"] == 12
     rec = json.loads((Path(uwb_store) / "results" / "sweeps" / "s1.json").read_text())
     assert len(rec["run_keys"]) == 4 and set(rec["run_keys"]) < {r[0] for r in rows}
+    # summary and plot cdf of the sweep count its current runs only, unless --all-runs
+    from typer.testing import CliRunner
+
+    from radarflow.cli.main import app
+
+    def n_rows(*extra):
+        r = CliRunner().invoke(app, ["results", "summary", "--sweep-id", "s1", "--store", uwb_store, "--json", *extra])
+        assert r.exit_code == 0, r.output
+        return sum(row["n"] + row["undefined"] for row in json.loads(r.stdout) if row["metric"] == "chamfer"), r.stderr
+
+    now, note = n_rows()
+    everything, _ = n_rows("--all-runs")
+    assert (now, everything) == (4, 16) and "12 earlier runs" in note  # chamfer: one row per run
+    loc = Location.parse(uwb_store)
+    assert rs.current_runs_clause(rs.connect(loc), loc, "s1", False, " AND sweep_id = ?", ["s1"])[2] == 12
 
 
 def test_sigkilled_sweep_rerun_matches_uninterrupted(uwb_store, tmp_path):
