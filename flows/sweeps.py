@@ -289,6 +289,8 @@ def mark_interrupted(spec_path: str | Path, store_url: str) -> None:
     parts = ("results", "sweeps", f"{spec.sweep_id}.json")
     if loc.exists(*parts):
         rec = loc.read_json(*parts)
+        if rec.get("status") != "running":  # a stop after the last task was recorded leaves "complete"
+            return
         rec["status"] = "interrupted"
         loc.write_json(rec, *parts)
 
@@ -332,6 +334,41 @@ def sweep_body(spec_path: str, store_url: str, resume: bool, progress: bool, sub
             skipped += bool(res.get("skipped"))
             bar.update(t, advance=1)
     summary = {"sweep_id": spec.sweep_id, "tasks": len(jobs), "computed": done - skipped, "skipped": skipped,
+               "stale_runs": len(stale_run_keys(store, spec, keys))}
+    _record(store, spec, jobs, "complete", summary, sorted(keys))
+    return summary
+
+
+def finished_run_keys(store: Store, spec: SweepSpec, jobs: list[dict]) -> set[str] | None:
+    """Every job's run keys if all their metrics are written already (a finished sweep run again), else ``None``.
+
+    The same test each task makes before computing (:func:`radarflow.flows.runs.run_unit` with ``resume``),
+    made up front: a finished sweep of 32 tasks took 34 s to skip them all, for the cluster and the Prefect
+    server it started (outside review, 2026-12-21).
+    """
+    from radarflow.catalog import results as rs
+    from radarflow.flows.runs import Unit, unit_run_keys
+
+    keys: set[str] = set()
+    versions: dict[tuple, str] = {}
+    for j in jobs:
+        unit = Unit(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in j["unit"].items()})
+        params = {k: v for k, v in j["params"].items() if k != "repeat"}
+        cells = (unit.experiment, *unit.cells, *unit.background)
+        if cells not in versions:
+            versions[cells] = store.data_version(unit.experiment, list(unit.cells + unit.background))
+        resolved = resolve_params(spec.algorithm, params).model_dump(mode="json")
+        ks = unit_run_keys(store, spec.algorithm, unit, resolved, versions[cells])
+        if not all(rs.has_part(store.loc, "metrics", sweep_id=spec.sweep_id, algorithm=spec.algorithm, run_key=k)
+                   for k in ks.values()):
+            return None
+        keys.update(ks.values())
+    return keys
+
+
+def _nothing_left(store: Store, spec: SweepSpec, jobs: list[dict], keys: set[str]) -> dict:
+    """A finished sweep run again: record it complete without starting a cluster or a flow run."""
+    summary = {"sweep_id": spec.sweep_id, "tasks": len(jobs), "computed": 0, "skipped": len(jobs),
                "stale_runs": len(stale_run_keys(store, spec, keys))}
     _record(store, spec, jobs, "complete", summary, sorted(keys))
     return summary
@@ -399,7 +436,9 @@ def run_sweep(spec_path: str | Path, store_url: str, *, scheduler: str | None = 
     preflight(Store(store_url), spec, spec_path)  # bad specs fail before any cluster starts
     # simulates what it needs, so a unit that cannot run fails here, in one line; the flow's own plan
     # (also what scheduled runs use) then finds every experiment cached and only lists the units
-    plan(Store(store_url), spec)
+    jobs = plan(Store(store_url), spec)
+    if resume and (done := finished_run_keys(Store(store_url), spec, jobs)) is not None:
+        return _nothing_left(Store(store_url), spec, jobs, done)
     if scheduler is not None:
         check_scheduler(scheduler)
     watch_children()  # a `kill -9` of this process must not leave the ephemeral Prefect server running

@@ -123,7 +123,9 @@ def _rows(store):
     return [tuple(None if isinstance(v, float) and v != v else v for v in r) for r in rows]  # NaN -> None: comparable
 
 
-def test_sweep_runs_on_dask_and_resumes(uwb_store, tmp_path):
+def test_sweep_runs_on_dask_and_resumes(uwb_store, tmp_path, monkeypatch):
+    import radarflow.flows.sweeps as sweeps
+
     p = _spec(tmp_path)
     out = run_sweep(p, uwb_store, progress=False)
     # 2 trials x (2 x 2) parameter sets
@@ -131,7 +133,9 @@ def test_sweep_runs_on_dask_and_resumes(uwb_store, tmp_path):
     rows = _rows(uwb_store)
     keys = [(r[0], r[1], r[2]) for r in rows]
     assert len(keys) == len(set(keys)) and len({r[0] for r in rows}) == 16  # 8 tasks x 2 variants
-    again = run_sweep(p, uwb_store, progress=False)
+    with monkeypatch.context() as m:  # nothing left to do: no cluster, no flow run
+        m.setattr(sweeps, "local_cluster", lambda *a, **k: pytest.fail("a finished sweep started a cluster"))
+        again = run_sweep(p, uwb_store, progress=False)
     assert again["skipped"] == 8 and _rows(uwb_store) == rows
     rec = json.loads((Path(uwb_store) / "results" / "sweeps" / "s1.json").read_text())
     assert rec["status"] == "complete" and rec["spec"]["sweep_id"] == "s1" and "flow-uwb" in rec["data_versions"]
@@ -334,3 +338,15 @@ def test_a_unit_that_cannot_run_and_a_dead_scheduler_are_one_line_each(uwb_store
         r = CliRunner().invoke(app, [*args, "--store", uwb_store, "--scheduler", "tcp://127.0.0.1:1"])
         lines = [ln for ln in r.stderr.splitlines() if ln.strip() and not ln.startswith("running ")]
         assert r.exit_code == 2 and len(lines) == 1 and "--scheduler tcp://127.0.0.1:1: no dask scheduler answers" in lines[0], r.output
+
+
+def test_a_stop_after_the_last_task_leaves_the_sweep_complete(tmp_path):
+    from radarflow.flows.sweeps import mark_interrupted
+
+    p = _spec(tmp_path, name="late")
+    rec = tmp_path / "store" / "results" / "sweeps" / "late.json"
+    rec.parent.mkdir(parents=True)
+    for before, after in (("complete", "complete"), ("running", "interrupted")):
+        rec.write_text(json.dumps({"status": before}))
+        mark_interrupted(p, str(tmp_path / "store"))
+        assert json.loads(rec.read_text())["status"] == after
