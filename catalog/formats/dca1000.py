@@ -519,6 +519,12 @@ def _check_sample_format(dev: DeviceConfig, setup: SetupConfig | None, mmwave: P
             f"{mmwave.name!r} rlAdcOutCfg_t.fmt.b2AdcBits {dev.adc_bits!r} ({_BITS.get(dev.adc_bits, '?')} bit); "
             "fix the file that does not match the recording"
         )
+    if setup is not None and setup.data_type is not None and (setup.data_type == "real") != (dev.adc_fmt == 0):
+        raise FormatError(
+            f"{setup.path.name!r} DCA1000Config.dataFormatConfig.dataPortConfig dataType {setup.data_type!r} disagrees with "
+            f"{mmwave.name!r} rlAdcOutCfg_t.fmt.b2AdcOutFmt {dev.adc_fmt!r} ({'real' if dev.adc_fmt == 0 else 'complex'}); "
+            "fix the file that does not match the recording"
+        )
     if dev.adc_bits != 2:
         raise FormatError(f"{mmwave.name!r}: rlAdcOutCfg_t.fmt.b2AdcBits is {dev.adc_bits!r}; only 16-bit captures (2) are supported")
     if dev.adc_fmt not in (0, 1, 2):

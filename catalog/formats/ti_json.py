@@ -161,6 +161,7 @@ class SetupConfig:
     files: list[str] = field(default_factory=list)
     lvds_mode: int | None = None  # DCA1000 CLI: 1 = 4 lanes, 2 = 2 lanes
     data_format_mode: int | None = None  # DCA1000 CLI: 1 = 12 bit, 2 = 14 bit, 3 = 16 bit
+    data_type: str | None = None  # DCA1000 CLI dataFormatConfig.dataPortConfig, the ADC port (portIdx 0): complex | real
 
 
 # --------------------------------------------------------------------------- helpers
@@ -397,6 +398,15 @@ def read_setup_json(path: str | Path) -> SetupConfig:
     fmt_mode = dca.get("dataFormatMode")
     if fmt_mode is not None and (fmt_mode not in (1, 2, 3) or isinstance(fmt_mode, bool)):
         raise FormatError(f"{path.name!r}: DCA1000Config.dataFormatMode is {fmt_mode!r}; valid: 1 (12 bit), 2 (14 bit), 3 (16 bit)")
+    ports = (dca.get("dataFormatConfig") or {}).get("dataPortConfig") if isinstance(dca.get("dataFormatConfig"), dict) else None
+    adc_port = None
+    if isinstance(ports, list):
+        port_dicts = [q for q in ports if isinstance(q, dict)]
+        adc_port = next((q for q in port_dicts if q.get("portIdx") == 0), port_dicts[0] if port_dicts else None)
+    data_type = adc_port.get("dataType") if adc_port else None
+    if data_type is not None and data_type not in ("complex", "real"):
+        raise FormatError(f"{path.name!r}: DCA1000Config.dataFormatConfig.dataPortConfig dataType is {data_type!r}; "
+                          "valid: 'complex', 'real'")
     mode = dca.get("dataLoggingMode")
     if mode is not None and mode != "raw":
         raise FormatError(f"{path.name!r}: DCA1000Config.dataLoggingMode is {mode!r}; only 'raw' captures are supported")
@@ -410,6 +420,7 @@ def read_setup_json(path: str | Path) -> SetupConfig:
         files=files,
         lvds_mode=lvds,
         data_format_mode=fmt_mode,
+        data_type=data_type,
     )
 
 

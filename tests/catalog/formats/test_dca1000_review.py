@@ -97,6 +97,21 @@ def test_data_format_mode_that_disagrees_with_adc_bits_is_refused(tmp_path):
         _read(tmp_path)
 
 
+def test_a_real_data_port_with_complex_samples_is_refused(tmp_path):
+    iq = _capture(tmp_path)  # complex1x
+
+    def port(kind):
+        return lambda s: s["DCA1000Config"].update(dataFormatConfig={"dataPortConfig": [{"portIdx": 0, "dataType": kind}]})
+
+    _edit(tmp_path / "cap.setup.json", port("real"))
+    with pytest.raises(FormatError, match=r"dataPortConfig dataType 'real' disagrees with 'cap.mmwave.json' "
+                                          r"rlAdcOutCfg_t.fmt.b2AdcOutFmt 1 \(complex\)"):
+        _read(tmp_path)
+    _refused_without_writing(tmp_path, "dataType 'real'")
+    _edit(tmp_path / "cap.setup.json", port("complex"))
+    np.testing.assert_array_equal(_read(tmp_path)[1], iq)
+
+
 # --------------------------------------------------------------------------- 3: infinite capture, stopped mid-frame
 
 
