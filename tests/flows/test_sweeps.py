@@ -350,3 +350,17 @@ def test_a_stop_after_the_last_task_leaves_the_sweep_complete(tmp_path):
         rec.write_text(json.dumps({"status": before}))
         mark_interrupted(p, str(tmp_path / "store"))
         assert json.loads(rec.read_text())["status"] == after
+
+
+def test_the_readme_sweep_spec_example_is_valid(tmp_path):
+    import re
+
+    readme = (Path(__file__).parents[2] / "README.md").read_text()
+    block = re.search(r"every key:\n\n```yaml\n(.*?)```", readme, re.S).group(1)
+    p = tmp_path / "readme.yaml"
+    p.write_text(block)
+    spec = load_spec(p)
+    assert len(spec.param_sets()) == 4 and spec.experiments[1].set["snr_db"] == "25"
+    from radarflow.flows.simulate import check_scenario
+
+    check_scenario(spec.experiments[1].scenario, dict(spec.experiments[1].set))  # the scene file exists and parses
