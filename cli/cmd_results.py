@@ -122,8 +122,8 @@ def register(app: typer.Typer) -> None:
         between the sets (`--json` gives each set's full params_json).
 
         Runs of every code version are pooled unless `--code-version` picks one (a rerun after a code
-        change adds rows under new run keys). With `--sweep-id`, only the runs of the sweep's latest complete
-        run count (a note says how many earlier ones are left out); `--all-runs` pools them all.
+        change adds rows under new run keys). With `--sweep-id`, only the runs of the sweep's latest
+        complete run count (a note says how many are left out); `--all-runs` pools them all.
         """
         from radarflow.catalog import results as rs
         from radarflow.catalog.storage import Location
