@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from radarflow.cli.common import DebugOpt, JsonOpt, emit, handle_errors
+from radarflow.cli.common import DebugOpt, JsonOpt, emit, handle_errors, info
 
 
 def register(app: typer.Typer) -> None:
@@ -22,10 +22,17 @@ def register(app: typer.Typer) -> None:
         seed: Annotated[int, typer.Option("--seed")] = 0,
         set_: Annotated[list[str] | None, typer.Option("--set", help="key=value scenario override (repeatable).")] = None,
         list_: Annotated[bool, typer.Option("--list", help="List the scenarios and their options.")] = False,
+        store: Annotated[str | None, typer.Option(
+            "--store", help="Also ingest the simulated experiment into this store (path or fsspec URL), as "
+            "`radarflow ingest` would; without it only the raw files are written.")] = None,
         json_out: JsonOpt = False,
         debug: DebugOpt = False,
     ) -> None:
-        """Simulate a scenario with the physics simulator, writing the radars' real raw files + experiment.yaml."""
+        """Simulate a scenario with the physics simulator, writing the radars' real raw files + experiment.yaml.
+
+        With `--store`, the files are then ingested through the same path as `radarflow ingest` (the store is
+        not touched when the simulation or the ingest refuses).
+        """
         from radarflow.flows.simulate import list_scenarios
         from radarflow.flows.simulate import simulate as run_sim
         from radarflow.ops.scenarios import parse_overrides
@@ -39,7 +46,18 @@ def register(app: typer.Typer) -> None:
         if scenario is None or out is None:
             raise ValueError("give a SCENARIO and --out DIR (or --list)")
         manifest = run_sim(scenario, out, seed=seed, overrides=parse_overrides(set_ or []))
-        emit({"scenario": scenario, "manifest": str(manifest)}, json_out, f"wrote {manifest}; ingest it with: radarflow ingest {manifest}")
+        if store is None:
+            emit({"scenario": scenario, "manifest": str(manifest)}, json_out,
+                 f"wrote {manifest}; ingest it with: radarflow ingest {manifest}")
+            return
+        from radarflow.catalog.store import Store
+
+        report = Store(store).ingest(manifest)
+        for note in report.warnings:
+            info(f"warning: {note}")
+        emit({"scenario": scenario, "manifest": str(manifest), "experiment": report.experiment, "written": report.written,
+              "skipped": report.skipped, "data_version": report.data_version, "warnings": report.warnings},
+             json_out, f"wrote {manifest}; {report.message}")
 
     @manifest_app.command("init")
     @handle_errors

@@ -208,3 +208,17 @@ def test_a_bad_cron_and_a_taken_port_are_one_line_each(tmp_path):
         port = held.getsockname()[1]
         r = runner.invoke(app, ["server", "start", "--port", str(port)])
     assert r.exit_code == 2 and f"cannot listen on 127.0.0.1:{port}" in r.stderr and "--port" in r.stderr
+
+
+def test_simulate_with_store_ingests_and_refusals_leave_the_store_untouched(tmp_path):
+    store = tmp_path / "store"
+    small = ["--set", "frames=1", "--set", "chirps=2", "--set", "max_order=1"]
+    r = runner.invoke(app, ["simulate", "hydra-fig11", "--out", str(tmp_path / "raw"), *small, "--store", str(store), "--json"])
+    assert r.exit_code == 0, r.output
+    out = json.loads(r.stdout)
+    assert out["experiment"] == "hydra-fig11" and len(out["written"]) == 1
+    r = runner.invoke(app, ["catalog", "list", "--store", str(store), "--json"])
+    assert "hydra-fig11" in r.stdout
+    bad = tmp_path / "store2"
+    r = runner.invoke(app, ["simulate", "hydra-fig11", "--out", str(tmp_path / "raw2"), "--set", "colour=red", "--store", str(bad)])
+    assert r.exit_code == 2 and not bad.exists()
