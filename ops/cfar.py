@@ -405,11 +405,13 @@ def threshold_mask(tcr: np.ndarray, threshold: float = 0.5, *, top: float | None
         return np.nan_to_num(tcr, nan=-np.inf) >= threshold * top
 
 
-def peaks(tcr: np.ndarray, mask: np.ndarray, *, wrap: bool = False) -> list[tuple[int, int, float]]:
+def peaks(tcr: np.ndarray, mask: np.ndarray, *, wrap: bool = False,
+          at: np.ndarray | None = None) -> list[tuple[int, int, float]]:
     """One peak per 8-connected region of ``mask`` (regions joined across the azimuth seam with ``wrap``).
 
     Returns ``(range_index, azimuth_index, tcr)`` of each region's maximum,
-    strongest first.
+    strongest first.  With ``at`` (an image of the same shape, e.g. the power), the indices are those of
+    the region's largest ``at`` and the value is still the region's largest TCR.
 
     Examples
     --------
@@ -447,6 +449,15 @@ def peaks(tcr: np.ndarray, mask: np.ndarray, *, wrap: bool = False) -> list[tupl
         v = float(vals[i, j])
         if key not in best or v > best[key][2]:
             best[key] = (i, j, v)
+    if at is not None:
+        where = np.where(mask, np.nan_to_num(np.asarray(at, float), nan=-np.inf), -np.inf)
+        loc: dict[int, tuple[int, int]] = {}
+        for flat in np.flatnonzero(mask):
+            i, j = divmod(int(flat), mask.shape[1])
+            key = int(lab[i, j])
+            if key not in loc or where[i, j] > where[loc[key]]:
+                loc[key] = (i, j)
+        best = {k: (*loc[k], v[2]) for k, v in best.items()}
     return sorted(best.values(), key=lambda p: -p[2])
 
 

@@ -145,6 +145,11 @@ Interpretations and additions, written down (the figures quoted were measured be
   the noise floor) over the wanted peak, whose neighbourhood holds its own
   receive-array sidelobes.  ``power_floor_db=-300`` gives the paper's plain
   rule.
+* Where a detection sits (``peak_location``, default ``auto``): the paper's
+  OS-CFAR peak, the largest TCR of each region above the threshold, for the
+  cascade; the region's largest power where the receive array's main lobe is
+  wider than the CFAR guard window (single-chip radars), whose TCR peaks on
+  the lobe's flank (:func:`peak_location_for` gives the rule and the figures).
 * Threshold reference: sections 4.3.1-4.3.2 put the threshold at "0.5 x the
   maximum TCR of all (single-, double-bounce) reflectivities" and 4.3.7 runs
   each stage per beam, then takes the union.  Default
@@ -275,6 +280,11 @@ class HydraParams(pydantic.BaseModel, extra="forbid"):
     cfar_scale: Literal["linear", "db"] = "linear"
     cfar_threshold_scope: Literal["beam", "sweep"] = "beam"
     power_floor_db: float = pydantic.Field(-6.0, le=0)
+    peak_location: Literal["auto", "tcr", "power"] = pydantic.Field(
+        "auto", description="where a detected region (connected cells above the CFAR threshold) puts its detection: "
+                            "its largest TCR (the paper's OS-CFAR peak) or its largest power; auto: power where the "
+                            "receive array's main lobe is wider than the CFAR guard window (single-chip radars), "
+                            "else TCR (see peak_location_for)")
     max_order: int = pydantic.Field(3, ge=1, le=3)
     cap: int = pydantic.Field(6, ge=1)
     ghost_azimuth_tol_deg: float = pydantic.Field(1.0, ge=0)
@@ -490,6 +500,26 @@ def _grid(params: HydraParams) -> tuple[PolarGrid, np.ndarray]:
 # ----------------------------------------------------------------------------- detection helpers
 
 
+def peak_location_for(elements: Elements, wavelength_m: float, params: HydraParams) -> Literal["tcr", "power"]:
+    """``peak_location="auto"``: ``"power"`` where the receive array's main lobe is wider than the CFAR guard.
+
+    The OS-CFAR clutter of a cell is the median outside the ``cfar_guard`` x ``cfar_guard`` guard window.  When
+    a point's main lobe is wider than that window in azimuth, the lobe itself is the clutter of its own
+    centre, and the TCR peaks on the lobe's flank: on a 4-RX AWR1843 (first nulls at +-42 deg) simulated
+    points at 1.5-3 m came out 0.16-0.75 m off at ``azimuth_step_deg=3`` (an outside review's own captures:
+    0.26 m), 0.06-0.08 m at the region's largest power.  On the cascade (16 RX over 26.6 wavelengths: first
+    nulls at +-2.2 deg, inside the 7-cell guard at 1 deg) the paper's TCR peak is kept: the power peak there
+    moved the Fig. 12 double-bounce median 1.13 -> 1.36 m and Fig. 11's C3 0.15 -> 0.31 m (full
+    ``reproduce hydra``, 2026-12-21).
+
+    The lobe is the first-null width ``2 asin(lambda / D)`` of the receive aperture ``D`` (the span of
+    ``rx_pos`` across boresight), against ``cfar_guard x azimuth_step_deg``.
+    """
+    span = float(np.ptp(elements.rx_pos[:, 1])) if len(elements.rx_pos) > 1 else 0.0
+    lobe_deg = 180.0 if span <= wavelength_m else 2 * np.degrees(np.arcsin(wavelength_m / span))
+    return "power" if lobe_deg > params.cfar_guard * params.azimuth_step_deg else "tcr"
+
+
 def _detect(maps: list[tuple[np.ndarray, np.ndarray]], params: HydraParams, wrap: bool,
             grid: PolarGrid, cols: np.ndarray) -> list[tuple[np.ndarray, list[_Det]]]:
     """OS-CFAR of every beam's ``(power, valid)`` map of one stage: ``(tcr, detections)`` per map.
@@ -514,7 +544,8 @@ def _detect(maps: list[tuple[np.ndarray, np.ndarray]], params: HydraParams, wrap
     for (power, _), tcr, elig in zip(maps, tcrs, eligible):
         mask = threshold_mask(elig, params.cfar_threshold, top=sweep_top)
         dets = []
-        for i, j, t in peaks(tcr, mask, wrap=wrap):  # pixel centres of the peaks only (as PolarGrid.xy)
+        at = power if params.peak_location == "power" else None
+        for i, j, t in peaks(tcr, mask, wrap=wrap, at=at):  # pixel centres of the peaks only (as PolarGrid.xy)
             r, a = float(grid.range_m[i]), float(az[j])
             xy = np.array([r * np.cos(np.deg2rad(a)), r * np.sin(np.deg2rad(a))])
             dets.append(_Det(xy, t, a, r, float(power[i, j])))
@@ -982,6 +1013,8 @@ def hydra_localize(cell: xr.Dataset, params: HydraParams, *, background: xr.Data
     elements = Elements(np.asarray(cell["tx_pos"].transpose("tx", "xy").values, float),
                         np.asarray(cell["rx_pos"].transpose("rx", "xy").values, float))
     beams = _beams(cell, params, elements)
+    if params.peak_location == "auto":
+        params = params.model_copy(update={"peak_location": peak_location_for(elements, beams[0].wavelength_m, params)})
     y, y_bg = cell_if_vectors(cell, window=params.window, background=background if params.use_background else None)
     ym = y if y_bg is None else y - y_bg
     ys = ym if (y_bg is not None and params.background_stages == "all") else y

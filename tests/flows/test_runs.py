@@ -381,3 +381,40 @@ def test_a_target_outside_the_image_grid_is_named_in_a_warning():
     assert "partly outside the image (x -0.80..0.70 m, y 0.00..1.70 m)" in got[0]
     assert got[1].endswith("widen the grid with --param grid_x_m=XMIN,XMAX --param grid_y_m=YMIN,YMAX")
     assert _extent_warnings("hydra", maps, truth) == []
+
+
+def test_hydra_on_a_four_rx_radar_puts_a_point_at_its_power_peak(tmp_path, store_root):
+    """AWR1843, one TX: the 4-RX lobe (first nulls +-42 deg) is wider than the CFAR guard, so the TCR peaks on
+    its flank (0.57 m off here); ``peak_location="auto"`` takes the region's power peak (found by an outside
+    review, 2026-12-21).  Simulated with the exact per-element model, not the imaging code."""
+    import numpy as np
+    import yaml
+
+    from radarflow.flows.simulate import write_capture
+    from radarflow.ops.fmcw_sim import FmcwChirp, RadarPose, simulate_radar, tdm_weights
+    from radarflow.ops.scenario_tools import chirp_kwargs
+    from radarflow.ops.scenarios import SimulatedCapture
+    from radarflow.ops.scene import PointObject, Scene, build_arrays
+
+    chirp = FmcwChirp(77e9, 60e12, 10e6, 256, 6e-6, 7e-6, 40e-6)
+    r, az = 3.0, -35.0  # radar-local; the radar faces +y
+    gx, gy = -r * np.sin(np.radians(az)), r * np.cos(np.radians(az))
+    cap = simulate_radar(build_arrays(Scene((PointObject("c", "cylinder", gx, gy),))), RadarPose("ti-awr1843boost", 0.0, 0.0, 90.0),
+                         chirp, tdm_weights(3, [0]), n_frames=1, n_chirps=2, rng=np.random.default_rng(0), max_order=1)
+    write_capture(SimulatedCapture("ti-dca1000", "raw/cap", {"iq": cap.iq},
+                                   {"chirp": chirp_kwargs(chirp), "model": "ti-awr1843boost", "tx_order": [0]}), tmp_path)
+    (tmp_path / "experiment.yaml").write_text(yaml.safe_dump({
+        "experiment": "pt-1843", "kind": "fmcw",
+        "radars": [{"name": "awr", "model": "ti-awr1843boost", "poses": [{"x": 0.0, "y": 0.0, "yaw_deg": 90.0}]}],
+        "captures": [{"radar": "awr", "pose": 0, "trial": "t000", "format": "ti-dca1000", "path": "raw/cap_Raw_0.bin"}],
+        "truth": [{"trial": "t000", "objects": [{"id": "c", "kind": "cylinder", "x": float(gx), "y": float(gy)}]}],
+    }))
+    s = Store(store_root)
+    s.ingest(tmp_path / "experiment.yaml")
+    (unit,) = plan_units(s, "hydra", "pt-1843")
+    for loc in ("auto", "tcr"):
+        run_unit(store_root, "hydra", unit, {"azimuth_step_deg": 3.0, "max_order": 1, "peak_location": loc}, loc)
+    _, rows = rs.query(Location.parse(store_root), "SELECT sweep_id, value FROM metrics WHERE metric = 'localization_error' "
+                                                   "AND variant = 'single-bounce'")
+    err = dict(rows)
+    assert err["auto"] < 0.12 < 0.3 < err["tcr"], err

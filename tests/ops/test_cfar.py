@@ -128,3 +128,19 @@ def test_radix_rank_sort_equals_numpy_sort():
         ibits = max(1, int(x.size - 1).bit_length())
         keys, _ = _keys(x.ravel(), ok.ravel(), ibits)
         np.testing.assert_array_equal(_radix_sort_high(keys, ibits), np.sort(keys), err_msg=str(shape))
+
+
+def test_peaks_at_puts_each_region_where_another_image_peaks():
+    """``at``: the region's location from another image (the power), its value still the region's top TCR."""
+    tcr = np.zeros((4, 8))
+    tcr[1, 1:4] = [3.0, 2.0, 1.5]  # one region, TCR peak at column 1
+    tcr[3, 6] = 1.0  # a second region
+    power = np.zeros_like(tcr)
+    power[1, 3] = 9.0  # the region's power peaks at column 3
+    assert peaks(tcr, tcr > 0) == [(1, 1, 3.0), (3, 6, 1.0)]
+    assert peaks(tcr, tcr > 0, at=power) == [(1, 3, 3.0), (3, 6, 1.0)]
+    wrapped = np.zeros((3, 6))
+    wrapped[1, 0], wrapped[1, 5] = 2.0, 3.0  # one region across the seam
+    p = np.zeros_like(wrapped)
+    p[1, 0] = 5.0
+    assert peaks(wrapped, wrapped > 0, wrap=True, at=p) == [(1, 0, 3.0)]
