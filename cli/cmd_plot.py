@@ -16,6 +16,7 @@ from radarflow.cli.common import (
     code_version_filter,
     emit,
     handle_errors,
+    info,
     store_root,
 )
 
@@ -94,5 +95,5 @@ def register(app: typer.Typer) -> None:
         from radarflow.flows.plots import plot_cdf
 
         path = plot_cdf(Store(store_root(store)), algorithm, out, metric=metric, experiment=experiment, sweep_id=sweep_id,
-                        code_version=code_version_filter(code_version), all_runs=all_runs)
+                        code_version=code_version_filter(code_version), all_runs=all_runs, note=info)
         emit(str(path), json_out, str(path))

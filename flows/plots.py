@@ -7,6 +7,7 @@ writes PNG files (matplotlib, Agg backend).
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import matplotlib
@@ -328,7 +329,8 @@ HEADLINE_METRIC = {"hydra": "localization_error", "mpl": "chamfer", "muldar": "c
 
 
 def plot_cdf(store: Store, algorithm: str, out: Path, *, metric: str | None = None, experiment: str | None = None,
-             sweep_id: str | None = None, code_version: str | None = None, all_runs: bool = False) -> Path:
+             sweep_id: str | None = None, code_version: str | None = None, all_runs: bool = False,
+             note: Callable[[str], None] | None = None) -> Path:
     """Empirical CDF of a metric per variant (Hydra Fig. 13d, TTW Fig. 3).
 
     ``experiment``, ``sweep_id`` and ``code_version`` select rows; a name that no row has (a misspelt
@@ -350,7 +352,10 @@ def plot_cdf(store: Store, algorithm: str, out: Path, *, metric: str | None = No
             where += f" AND {col} = ?"
             args.append(val)
             chosen.append(f"{col} {val!r}")
-    current, current_args, _ = rs.current_runs_clause(con, store.loc, sweep_id, all_runs, where, args)
+    current, current_args, left = rs.current_runs_clause(con, store.loc, sweep_id, all_runs, where, args)
+    if left and note is not None:
+        note(f"note: {left} earlier runs of sweep {sweep_id!r} that its spec no longer makes are left out; "
+             "--all-runs includes them")
     sql = "SELECT variant, value, unit FROM metrics WHERE true" + where
     rows = con.execute(sql + current, args + current_args).fetchall()
     if not rows:

@@ -138,6 +138,7 @@ def load_spec(path: str | Path) -> SweepSpec:
             loc = "".join(f"[{x}]" if isinstance(x, int) else f".{x}" for x in err["loc"]).lstrip(".") or "spec"
             msgs.append(f"{loc}: {err['msg']}")
         raise ValueError(f"{p}: " + "; ".join(msgs)) from None
+    spec = _files_beside_spec(spec, p)
     for ps in spec.param_sets():
         for i, ref in enumerate(spec.experiments):
             try:
@@ -146,6 +147,25 @@ def load_spec(path: str | Path) -> SweepSpec:
                 where = f"experiments[{i}].params / params / grid" if ref.params else "params / grid"
                 raise ValueError(f"{p}: {where}: {str(e).removeprefix('--param').lstrip(': ')}") from None
     return spec
+
+
+def _files_beside_spec(spec: SweepSpec, path: Path) -> SweepSpec:
+    """A relative file in ``set`` (a scene file) is read beside the spec file when it is there, else from the
+    working directory (as ``radarflow simulate --set`` reads it): ``sweep run lab/sweep.yaml`` then finds
+    ``scene: room.yaml`` next to the spec from any folder.  Such a path is made absolute."""
+    from radarflow.ops.scenarios import load_all
+
+    scenarios = load_all()
+    refs = []
+    for ref in spec.experiments:
+        files = scenarios[ref.scenario].file_options if ref.scenario in scenarios else ()
+        new = dict(ref.set)
+        for k in files:
+            v = new.get(k)
+            if v and not Path(v).is_absolute() and (path.parent / v).is_file():
+                new[k] = str((path.parent / v).resolve())
+        refs.append(ref.model_copy(update={"set": new}) if new != ref.set else ref)
+    return spec.model_copy(update={"experiments": refs})
 
 
 def preflight(store: Store, spec: SweepSpec, path: str | Path) -> None:
@@ -265,20 +285,24 @@ def _record(store: Store, spec: SweepSpec, jobs: list[dict], status: str, summar
             run_keys: list[str] | None = None) -> None:
     exps = sorted({j["unit"]["experiment"] for j in jobs})
     sources = experiment_sources(spec)
+    parts = ("results", "sweeps", f"{spec.sweep_id}.json")
+    old = store.loc.read_json(*parts) if store.loc.exists(*parts) else {}
+    # experiments an earlier spec read keep their provenance: their runs stay in the partition (--all-runs)
+    earlier = {**old.get("earlier_experiments", {}), **old.get("experiments", {})}
+    earlier = {e: v for e, v in earlier.items() if e not in exps}
     store.loc.write_json(
         {
             "spec": spec.model_dump(mode="json"),
             "code_version": code_version(),
             "data_versions": {e: store.data_version(e) for e in exps},
             "experiments": {e: sources.get(e, {}) for e in exps},
+            **({"earlier_experiments": earlier} if earlier else {}),
             **({"run_keys": run_keys} if run_keys is not None else {}),
             "tasks": len(jobs),
             "status": status,
             "summary": summary or {},
         },
-        "results",
-        "sweeps",
-        f"{spec.sweep_id}.json",
+        *parts,
     )
 
 

@@ -286,7 +286,8 @@ class HydraParams(pydantic.BaseModel, extra="forbid"):
                             "receive array's main lobe is wider than the CFAR guard window (single-chip radars), "
                             "else TCR (see peak_location_for)")
     max_order: int = pydantic.Field(3, ge=1, le=3)
-    cap: int = pydantic.Field(6, ge=1)
+    cap: int = pydantic.Field(6, ge=1, description="at most this many detections in each stage's set (S1, S2, S3; "
+                                                  "the paper's |S_n| <= 6), the strongest; the baseline is not capped")
     ghost_azimuth_tol_deg: float = pydantic.Field(1.0, ge=0)
     exclusion_radius_m: float = pydantic.Field(0.3, ge=0)
     mainlobe_margin_deg: float = pydantic.Field(0.0, ge=0)

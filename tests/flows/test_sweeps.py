@@ -364,3 +364,34 @@ def test_the_readme_sweep_spec_example_is_valid(tmp_path):
     from radarflow.flows.simulate import check_scenario
 
     check_scenario(spec.experiments[1].scenario, dict(spec.experiments[1].set))  # the scene file exists and parses
+
+
+def test_a_scene_file_is_read_beside_the_spec(tmp_path, monkeypatch):
+    import shutil
+
+    lab = tmp_path / "lab"
+    lab.mkdir()
+    shutil.copy(Path(__file__).parents[2] / "docs" / "scenes" / "around-corner.yaml", lab / "room.yaml")
+    p = lab / "s.yaml"
+    p.write_text(yaml.safe_dump({"sweep_id": "beside", "algorithm": "hydra",
+                                 "experiments": [{"scenario": "hydra-scene", "set": {"scene": "room.yaml"}}]}))
+    monkeypatch.chdir(tmp_path)  # not the spec's folder
+    spec = load_spec(p)
+    assert spec.experiments[0].set["scene"] == str((lab / "room.yaml").resolve())
+    from radarflow.flows.sweeps import preflight
+
+    preflight(Store(str(tmp_path / "store")), spec, p)
+
+
+def test_the_record_keeps_where_earlier_experiments_came_from(uwb_store, tmp_path):
+    from radarflow.flows.sweeps import _record
+
+    spec = load_spec(_spec(tmp_path, name="prov"))
+    rec = Path(uwb_store) / "results" / "sweeps" / "prov.json"
+    rec.parent.mkdir(parents=True, exist_ok=True)
+    old = {"scenario": "hydra-scene", "seed": 0, "set": {"scene": "a.yaml"}, "entry": 0}
+    rec.write_text(json.dumps({"experiments": {"hydra-scene-s0-0badc0de": old}}))
+    _record(Store(uwb_store), spec, [{"unit": {"experiment": "flow-uwb"}}], "complete")
+    out = json.loads(rec.read_text())
+    assert out["experiments"] == {"flow-uwb": {"entry": 0, "catalog": "flow-uwb"}}
+    assert out["earlier_experiments"] == {"hydra-scene-s0-0badc0de": old}
