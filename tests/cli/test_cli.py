@@ -179,7 +179,7 @@ def test_run_list_params_prints_every_parameter_with_its_default():
     assert set(rows) == set(algorithm("mpl").params_cls().model_fields)
     assert rows["sigma_i_m"]["default"] == 0.05 and "ring width" in rows["sigma_i_m"]["description"]
     r = runner.invoke(app, ["run", "hydra", "--list-params"])
-    assert r.exit_code == 0 and "\ncap=6\n" in r.stdout and 'method="fast"' in r.stdout
+    assert r.exit_code == 0 and "\ncap=6  # at most" in r.stdout and 'method="fast"' in r.stdout
     r = runner.invoke(app, ["run", "hydra"])
     assert r.exit_code == 2 and "give --experiment NAME" in r.stderr
 
