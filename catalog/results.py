@@ -201,3 +201,10 @@ def current_runs_clause(con, loc: Location, sweep_id: str | None, all_runs: bool
     left = con.execute(f"SELECT count(DISTINCT run_key) FROM metrics WHERE true {where} AND NOT list_contains(?, run_key)",
                        [*args, keys]).fetchone()[0]
     return " AND list_contains(?, run_key)", [keys], int(left)
+
+
+def left_out_note(sweep_id: str | None, left: int) -> str | None:
+    """The note ``results summary`` and ``plot cdf`` print when :func:`current_runs_clause` leaves runs out."""
+    if not left:
+        return None
+    return f"note: {left} earlier runs of sweep {sweep_id!r} that its spec no longer makes are left out; --all-runs includes them"

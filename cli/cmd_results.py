@@ -139,8 +139,8 @@ def register(app: typer.Typer) -> None:
                 where += f" AND {col} = ?"
                 args.append(val)
         current, current_args, left = rs.current_runs_clause(con, loc, sweep_id, all_runs, where, args)
-        if left:
-            info(f"note: {left} earlier runs of sweep {sweep_id!r} that its spec no longer makes are left out; --all-runs includes them")
+        if (note := rs.left_out_note(sweep_id, left)) is not None:
+            info(note)
         where, args = where + current, args + current_args
         cur = con.execute(SUMMARY_SQL.format(where=where, extra_cols=", params_json" if by_params else ""), args)
         cols, rows = [d[0] for d in cur.description], cur.fetchall()

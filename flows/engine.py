@@ -21,7 +21,7 @@ from radarflow.flows.runs import Unit, plan_units, resolve_params, run_unit
 
 @task(name="run-unit", retries=1, retry_delay_seconds=2, task_run_name="{alg}:{unit[trial]}:{unit[radar]}")
 def unit_task(store_url: str, alg: str, unit: dict, params: dict, sweep_id: str, resume: bool) -> dict:
-    return run_unit(store_url, alg, Unit(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in unit.items()}), params, sweep_id, resume=resume)
+    return run_unit(store_url, alg, Unit.from_dict(unit), params, sweep_id, resume=resume)
 
 
 @flow(name="radarflow-run")

@@ -353,9 +353,8 @@ def plot_cdf(store: Store, algorithm: str, out: Path, *, metric: str | None = No
             args.append(val)
             chosen.append(f"{col} {val!r}")
     current, current_args, left = rs.current_runs_clause(con, store.loc, sweep_id, all_runs, where, args)
-    if left and note is not None:
-        note(f"note: {left} earlier runs of sweep {sweep_id!r} that its spec no longer makes are left out; "
-             "--all-runs includes them")
+    if note is not None and (text := rs.left_out_note(sweep_id, left)) is not None:
+        note(text)
     sql = "SELECT variant, value, unit FROM metrics WHERE true" + where
     rows = con.execute(sql + current, args + current_args).fetchall()
     if not rows:

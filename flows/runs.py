@@ -38,6 +38,11 @@ class Unit:
     cells: tuple[str, ...] = ()
     background: tuple[str, ...] = ()
 
+    @classmethod
+    def from_dict(cls, d: dict) -> Unit:
+        """The inverse of ``asdict`` after a JSON round trip (lists back to tuples)."""
+        return cls(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in d.items()})
+
 
 @dataclass
 class AlgorithmSpec:
@@ -230,6 +235,11 @@ def unit_run_keys(store: Store, alg: str, unit: Unit, params_resolved: dict, dat
     }
 
 
+def runs_written(store: Store, alg: str, keys: dict[str, str], sweep_id: str) -> bool:
+    """Whether every run key's metrics are in the sweep's partition (what ``resume`` skips)."""
+    return all(rs.has_part(store.loc, "metrics", sweep_id=sweep_id, algorithm=alg, run_key=k) for k in keys.values())
+
+
 def run_unit(store_url: str, alg: str, unit: Unit, params: dict, sweep_id: str = "adhoc", *, resume: bool = False) -> dict:
     """Compute one unit and write its products, detections and metrics. Returns a summary dict."""
     spec = algorithm(alg)
@@ -238,7 +248,7 @@ def run_unit(store_url: str, alg: str, unit: Unit, params: dict, sweep_id: str =
     resolved = p.model_dump(mode="json")
     dv = store.data_version(unit.experiment, list(unit.cells + unit.background))
     keys = unit_run_keys(store, alg, unit, resolved, dv)
-    if resume and all(rs.has_part(store.loc, "metrics", sweep_id=sweep_id, algorithm=alg, run_key=k) for k in keys.values()):
+    if resume and runs_written(store, alg, keys, sweep_id):
         return {"unit": asdict(unit), "run_keys": keys, "skipped": True}
     # Hydra reads one small cell (+ background) per unit: plain lazy zarr arrays avoid a dask
     # scheduler call per variable; MPL and MULDAR read many cells and keep the dask-backed view.

@@ -322,7 +322,7 @@ def mark_interrupted(spec_path: str | Path, store_url: str) -> None:
 def sweep_task_fn(store_url: str, alg: str, job: dict, sweep_id: str, resume: bool) -> dict:
     from radarflow.flows.runs import Unit
 
-    unit = Unit(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in job["unit"].items()})
+    unit = Unit.from_dict(job["unit"])
     params = {k: v for k, v in job["params"].items() if k != "repeat"}
     return run_unit(store_url, alg, unit, params, sweep_id, resume=resume)
 
@@ -370,21 +370,19 @@ def finished_run_keys(store: Store, spec: SweepSpec, jobs: list[dict]) -> set[st
     made up front: a finished sweep of 32 tasks took 34 s to skip them all, for the cluster and the Prefect
     server it started (outside review, 2026-12-21).
     """
-    from radarflow.catalog import results as rs
-    from radarflow.flows.runs import Unit, unit_run_keys
+    from radarflow.flows.runs import Unit, runs_written, unit_run_keys
 
     keys: set[str] = set()
     versions: dict[tuple, str] = {}
     for j in jobs:
-        unit = Unit(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in j["unit"].items()})
+        unit = Unit.from_dict(j["unit"])
         params = {k: v for k, v in j["params"].items() if k != "repeat"}
         cells = (unit.experiment, *unit.cells, *unit.background)
         if cells not in versions:
             versions[cells] = store.data_version(unit.experiment, list(unit.cells + unit.background))
         resolved = resolve_params(spec.algorithm, params).model_dump(mode="json")
         ks = unit_run_keys(store, spec.algorithm, unit, resolved, versions[cells])
-        if not all(rs.has_part(store.loc, "metrics", sweep_id=spec.sweep_id, algorithm=spec.algorithm, run_key=k)
-                   for k in ks.values()):
+        if not runs_written(store, spec.algorithm, ks, spec.sweep_id):
             return None
         keys.update(ks.values())
     return keys
