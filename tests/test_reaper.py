@@ -86,3 +86,33 @@ def test_workers_and_threads_start_no_watcher():
         """
     )
     assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip() == "True"
+
+
+# a stand-in for the CLI whose child daemonizes at once: the shell exits and leaves `sleep` to init
+# before the watcher's first poll, so only the environment tag can find it
+ORPHANING_PARENT = textwrap.dedent(
+    """
+    import subprocess, sys, time
+    from radarflow.flows.reaper import watch_children
+    w = watch_children()
+    out = subprocess.run(["sh", "-c", "sleep 600 >/dev/null 2>&1 & echo $!"], capture_output=True, text=True)
+    print(w.pid, out.stdout.strip(), flush=True)
+    time.sleep(600)
+    """
+)
+
+
+def test_a_child_orphaned_before_the_first_poll_is_stopped_too():
+    proc = subprocess.Popen([sys.executable, "-c", ORPHANING_PARENT], stdout=subprocess.PIPE, text=True)
+    watcher, daemon = map(int, proc.stdout.readline().split())
+    try:
+        assert psutil.Process(daemon).ppid() != proc.pid  # orphaned: not a descendant any more
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+        assert _wait_gone(daemon, 15), "the daemonized child is still running"
+        assert _wait_gone(watcher, 15), "the watcher did not exit"
+    finally:
+        try:
+            psutil.Process(daemon).kill()
+        except psutil.NoSuchProcess:
+            pass
