@@ -18,6 +18,30 @@ try:  # recent typer releases vendor click as ``typer._click``; older ones use c
 except ImportError:  # pragma: no cover - an older typer
     from click import exceptions as click_errors
 
+
+def _flags_show_no_type() -> None:
+    """typer 0.29 prints ``<bool>`` in the type column of every on/off flag (``--json <bool>``), which reads
+    as if the flag took a value; show nothing there, as earlier releases did.  Only the help's rendering
+    changes (``display_type_rich`` feeds nothing else); an older typer without it is left alone."""
+    from typer import core
+
+    option = getattr(core, "TyperOption", None)
+    render = getattr(option, "display_type_rich", None)
+    if render is None or getattr(render, "_radarflow", False):  # pragma: no cover - another typer
+        return
+
+    @functools.wraps(render)
+    def display_type_rich(self, ctx):
+        if getattr(self, "is_flag", False) and not getattr(self, "count", False):
+            return None
+        return render(self, ctx)
+
+    display_type_rich._radarflow = True
+    option.display_type_rich = display_type_rich
+
+
+_flags_show_no_type()
+
 StoreOpt = Annotated[
     str | None,
     typer.Option("--store", help="Store root (path or fsspec URL). Default: $RADARFLOW_STORE, else ./radarflow-data."),

@@ -41,6 +41,14 @@ def test_help_and_no_arguments_still_print_the_help():
     assert r.exit_code == 0 and "typer" in r.stdout
 
 
+def test_flags_show_no_value_type_in_the_help():
+    r = runner.invoke(app, ["simulate", "--help"], terminal_width=120)
+    assert r.exit_code == 0
+    flags = [ln for ln in r.stdout.splitlines() if "--json" in ln or "--list " in ln]
+    assert len(flags) == 2 and not any("<bool>" in ln for ln in flags), flags
+    assert "<int>" in r.stdout and "<path>" in r.stdout  # options that take a value keep their type
+
+
 def test_usage_errors_in_a_real_subprocess(tmp_path):
     exe = Path(sys.executable).parent / "radarflow"
     for args, want in ((["run", "hydra", "--experiment", "X", "--bogus"], "No such option: --bogus (see radarflow run --help)"),
