@@ -383,7 +383,13 @@ class Store:
         return None
 
     def _stamp_source(self, name: str, mpath: Path, plan, report: IngestReport) -> None:
-        """Record provenance; a re-run that changed nothing leaves the store byte for byte as it was."""
+        """Record provenance; a re-run that changed nothing leaves the store byte for byte as it was.
+
+        The stamp says which code and manifest wrote the data, so a re-run that writes no cell keeps it
+        even from another code version or a copy of the manifest elsewhere (an outside review saw a no-op
+        re-ingest restamp ``code_version``); it is rewritten when a cell was written, the ledger differs
+        (a run killed before its stamp) or the truth or description changed.
+        """
         group = zarr.open_group(self.loc.zarr_store("experiments", name), mode="r+")
         led = self.ledger(name)
         n_sources = len({s["path"] for e in led.values() for s in e["sources"]})  # files (some cells share one)
@@ -395,7 +401,8 @@ class Store:
         new = {"truth": json.dumps(plan.truth), "description": plan.manifest.description}
         old_source = json.loads(group.attrs.get("source", "{}"))
         old_source.pop("ingested_utc", None)
-        if not report.written and old_source == source and all(group.attrs.get(k) == v for k, v in new.items()):
+        if not report.written and old_source.get("ledger") == source["ledger"] \
+                and all(group.attrs.get(k) == v for k, v in new.items()):
             return
         group.attrs.update({**new, "source": json.dumps({**source, "ingested_utc": _now()}, sort_keys=True)})
 

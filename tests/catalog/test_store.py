@@ -92,6 +92,11 @@ def test_reingest_does_nothing_and_overwrite_replaces(tmp_path, store_root):
     after = _tree_bytes(Path(store_root) / "experiments")
     changed = [k for k in before if before[k] != after[k]]
     assert changed == []  # a re-run that changed nothing rewrites nothing
+    stamp = s.open("idem").attrs["source"]
+    with pytest.MonkeyPatch.context() as mp:  # nor does one from another code version
+        mp.setattr("radarflow.catalog.store.code_version", lambda: "0.0.0+gother")
+        assert s.ingest(m).written == []
+    assert _tree_bytes(Path(store_root) / "experiments") == before and s.open("idem").attrs["source"] == stamp
     # changed layout -> refuse without --overwrite
     m2 = write_native_experiment(tmp_path / "e2", spec_uwb(n_slow=50, seed=9), "idem")
     with pytest.raises(StoreError, match="--overwrite"):
