@@ -54,7 +54,7 @@ from radarflow.catalog.storage import DEFAULT_STORE, Location
 from radarflow.catalog.version import code_version
 from radarflow.schemas.conventions import element_table
 from radarflow.schemas.datasets import CELL_DIMS, KIND_SCHEMA, SCHEMA_VERSION, stamp_attrs
-from radarflow.schemas.manifest import Manifest, ManifestError, load_manifest
+from radarflow.schemas.manifest import Manifest, ManifestError, Pose, load_manifest
 
 # zarr's local store writes each metadata file as ``<name>.<uuid>.partial`` and renames it; a group listing that
 # runs meanwhile (another task of a sweep writing the same store) sees the temporary file, skips it and warns.
@@ -307,7 +307,7 @@ class Store:
                 elif old.get("hash") != layout["hash"]:
                     raise StoreError(
                         f"experiment {name!r} already exists in {self.loc.url!r} with a different layout "
-                        f"(dims or cells changed); re-run with --overwrite to replace it, or rename the experiment"
+                        f"({_layout_change(old, layout)}); re-run with --overwrite to replace it, or rename the experiment"
                     )
             elif self.loc.exists("experiments", name) or self.loc.exists("ledger", name):
                 # A template that never completed: nothing in it is listed; start it again.
@@ -745,6 +745,46 @@ _STATIC_DIMS = {
 }
 
 
+def _layout_change(old: dict, new: dict) -> str:
+    """What differs between a stored layout (``layout.json``) and a new manifest's, in words."""
+
+    def listed(what: str, a, b) -> str | None:
+        a, b = list(a or []), list(b or [])
+        if a == b:
+            return None
+        added, removed = [x for x in b if x not in a], [x for x in a if x not in b]
+        if not added and not removed:
+            return f"{what} reordered"
+        shown = [f"added {added[:3]}{' ...' if len(added) > 3 else ''}" if added else "",
+                 f"removed {removed[:3]}{' ...' if len(removed) > 3 else ''}" if removed else ""]
+        return f"{what} {', '.join(x for x in shown if x)}"
+
+    parts = []
+    dims_a, dims_b = old.get("dims", {}), new.get("dims", {})
+    dims = [f"{d} {dims_a.get(d)} -> {dims_b.get(d)}" for d in dict.fromkeys([*dims_a, *dims_b]) if dims_a.get(d) != dims_b.get(d)]
+    if dims:
+        parts.append("dims " + ", ".join(dims))
+    ra = {r["name"]: r for r in old.get("radars", [])}
+    rb = {r["name"]: r for r in new.get("radars", [])}
+    parts.append(listed("radars", ra, rb))
+    for n in ra.keys() & rb.keys():
+        changed = [k for k in dict.fromkeys([*ra[n], *rb[n]]) if ra[n].get(k) != rb[n].get(k)]
+        if changed:
+            parts.append(f"radar {n!r} {'/'.join(changed)}")
+    parts.append(listed("orientations", old.get("orientations"), new.get("orientations")))
+    parts.append(listed("trials", old.get("trials"), new.get("trials")))
+    parts.append(listed("cells", old.get("cells"), new.get("cells")))
+    sa, sb = old.get("static", {}), new.get("static", {})
+    static = [k for k in dict.fromkeys([*sa, *sb]) if sa.get(k) != sb.get(k)]
+    if static:  # the values the files or the manifest give (chirp, element positions, poses, ...)
+        parts.append("values " + ", ".join(static))
+    for k in ("schema", "schema_version", "frame_chunk"):
+        if old.get(k) != new.get(k) and not (k == "frame_chunk" and dims):  # the chunk follows the frame count
+            parts.append(f"{k} {old.get(k)!r} -> {new.get(k)!r}")
+    parts = [p for p in parts if p]
+    return "; ".join(parts) if parts else "dims or cells changed"
+
+
 def _fail(errors: list[str], manifest: Path | str) -> None:
     if errors:
         raise ManifestError(errors, manifest)
@@ -798,6 +838,7 @@ def _plan(m: Manifest, base: Path, mpath: Path) -> _Plan:
             coords.append((pose, float(orient), trial))
             if cap.background:
                 background.append({"radar": part.radar, "pose": pose, "orientation_deg": float(orient), "trial": trial})
+    radars = _poses_from_files(radars, cells, errors)
     _fail(errors, mpath)
     olist, tlist = sorted(orientations), list(trials)
     o_index, t_index = {o: k for k, o in enumerate(olist)}, {t: k for k, t in enumerate(tlist)}
@@ -955,6 +996,40 @@ def _uwb_constants(m: Manifest, radars, cells: list[Cell], errors: list[str]):
     }
     _poses(radars, static)
     return out, static
+
+
+def _poses_from_files(radars, cells: list[Cell], errors: list[str]) -> list:
+    """The manifest's radars, a radar without poses given those its MulDar ``configs.yml`` files hold.
+
+    SPEC section 2: "where a format's own files hold poses (MulDar configs.yml), the manifest's poses
+    win when given".  Pose index ``k`` of such a radar is the configs pose of its captures with
+    ``pose: k``; indices must run 0..n-1 and one index must not get two different poses.
+    """
+    out = []
+    for i, r in enumerate(radars):
+        if r.poses:
+            out.append(r)
+            continue
+        got: dict[int, tuple] = {}
+        for c in cells:
+            if c.part.radar != r.name:
+                continue
+            pose = getattr(c.part, "pose", None)
+            if pose is None:
+                errors.append(f"captures[{c.capture_index}]: configs.yml gives no pose for radar {r.name!r}; "
+                              f"give radars[{i}].poses in the manifest")
+                continue
+            xyz = (float(pose["x"]), float(pose["y"]), float(pose["yaw_deg"]))
+            k = c.index[1]
+            if got.setdefault(k, xyz) != xyz:
+                errors.append(f"captures[{c.capture_index}]: radar {r.name!r} pose {k} is {list(xyz)} in this recording's "
+                              f"configs.yml but {list(got[k])} in another's; give each pose its own index, or radars[{i}].poses")
+        if got and sorted(got) != list(range(len(got))):
+            errors.append(f"radars[{i}].poses: none given and the captures use pose indices {sorted(got)}; "
+                          f"number them 0..{len(got) - 1}, or give the poses")
+        out.append(r.model_copy(update={"poses": [Pose(x=x, y=y, yaw_deg=yaw) for (x, y, yaw) in
+                                                  (got[k] for k in sorted(got))]}))
+    return out
 
 
 def _poses(radars, static: dict) -> None:

@@ -61,7 +61,8 @@ class Pose(_Strict):
 class Radar(_Strict):
     name: str = Field(pattern=RADAR_RE.pattern)
     model: str
-    poses: list[Pose] = Field(min_length=1, max_length=MAX_POSES)
+    # empty: only for a radar that MulDar recordings alone capture, whose configs.yml gives the poses (SPEC 2)
+    poses: list[Pose] = Field(default_factory=list, max_length=MAX_POSES)
 
 
 class Capture(_Strict):
@@ -155,6 +156,13 @@ def check_semantics(m: Manifest, base: Path | None = None) -> list[str]:
     cells: dict[tuple, int] = {}
     for i, c in enumerate(m.captures):
         errs += _check_capture(m, i, c, names, cells, base)
+    for i, r in enumerate(m.radars):
+        other = sorted({c.format for c in m.captures if c.format != "muldar" and c.radar in (r.name, None)})
+        muldar = any(c.format == "muldar" and c.radar in (r.name, None) for c in m.captures)
+        if not r.poses and (other or not muldar):
+            how = f" (captured as {', '.join(other)})" if other else ""
+            errs.append(f"radars[{i}].poses: required for radar {r.name!r}{how}; "
+                        f"only a MulDar recording's configs.yml can supply the poses")
     known = set(m.trials)
     for i, t in enumerate(m.truth):
         if t.trial not in known:
@@ -193,7 +201,7 @@ def _check_capture(m, i, c: Capture, names, cells, base) -> list[str]:
             errs.append(f"{where}.radar: unknown radar {rname!r}; manifest radars: {', '.join(names) or 'none'}")
             continue
         n_pose = len(m.radars[names[rname]].poses)
-        if c.pose is not None and c.pose >= n_pose:
+        if c.pose is not None and c.pose >= n_pose and (n_pose or c.format != "muldar"):
             errs.append(f"{where}.pose: {c.pose} is out of range, radar {rname!r} has {n_pose} poses")
         key = (rname, c.pose, float(c.orientation_deg or 0.0), c.trial)
         if key in cells:

@@ -6,7 +6,9 @@ Byte layouts (``reference/raw-formats.md`` section 2):
   ``master``, ``slave1``, ``slave2``, ``slave3`` and chunk (``0000``, ``0001``,
   ...; frames continue across chunks), plus one ``<name>.mmwave.json`` with
   the 4 ``mmWaveDevices`` (``mmWaveDeviceId`` 0..3 = master..slave3).
-* ``_data.bin``: frames back to back, int16 IQ (I first); fastest to slowest
+* ``_data.bin``: frames back to back, int16 IQ (I first; Q first on a device
+  whose ``rlDevDataFmtCfg_t.iqSwapSel`` is 1, as section 1.3 defines the flag,
+  read per device); fastest to slowest
   ``IQ -> RX(4) -> sample -> chirp-in-loop -> loop`` (TI ``readBinFile``,
   mmwave-repack ``(nc, 12, ns, 4, 2)``), with advanced frames bursts slowest.
   Every device records its 4 RX for every chirp.
@@ -19,6 +21,16 @@ Byte layouts (``reference/raw-formats.md`` section 2):
   every listed frame must lie inside it.  Frame ``k`` is read at byte
   ``k * frame_bytes`` as TI's ``readBinFile`` does (the ``offset`` field is
   written but not trusted; a ``size`` field of 0 is accepted).
+* The reader implements that layout only: every device must be 16-bit
+  (``b2AdcBits`` 2) complex1x (``b2AdcOutFmt`` 1), ``chInterleave`` 0 (or
+  absent), ``transferFmtPkt0`` 0x1, ``waveformType`` ``singleFrameChirp`` or
+  ``advancedFrameChirp``, with 4 RX; every slave's frame config, profile
+  (start frequency, slope, samples, sample rate, ADC start, idle, ramp end)
+  and per-chirp ``startFreqVar_MHz`` must equal the master's.  Anything else is
+  refused at probe time naming the device and the field.
+* ``numFrames``: index files listing more frames are refused (oversized);
+  fewer (the recording stopped early; the idx files agree with their data
+  files) are read, with ``extra_attrs["frame_count_warning"]``.
 * RX are merged master | slave1 | slave2 | slave3 (RX1..RX16, the element
   table's file order).  TX ``3 * dev + b + 1`` is bit ``b`` of device
   ``dev``'s ``txEnable`` (TI ``JsonParser``), element-table index ``3 * dev + b``.
@@ -27,7 +39,9 @@ Byte layouts (``reference/raw-formats.md`` section 2):
   Frame-based TX beamforming (advanced frame config, ``numOfBurst`` = angles,
   ``numOfChirps`` = 1): each burst is a ``tx_config`` whose weights are the
   SPEC section 1 steering weights of ``beam_azimuth_deg[burst]`` over the enabled
-  TX, quantised to 5.625 deg (:func:`cascade_tx_weights`).
+  TX, quantised to 5.625 deg (:func:`cascade_tx_weights`).  A chirp slot of
+  a legacy frame that enables several TX is beamforming too (one angle per
+  slot); ``beam_azimuth_deg`` on a TDM capture is refused.
 * ``mirror_azimuth``: the store flips the element table's local y; the
   weights stay those the hardware applied (computed on the unmirrored y), so
   the beam of burst ``b`` points at ``-beam_azimuth_deg[b]`` in the flipped
@@ -68,7 +82,7 @@ from __future__ import annotations
 import json
 import re
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, ClassVar, Literal
 
@@ -82,6 +96,7 @@ from radarflow.catalog.formats.ti_json import (
     DeviceConfig,
     FrameConfig,
     MmwaveConfig,
+    TxConfigTable,
     read_mmwave_json,
     tx_config_table,
     write_mmwave_json,
@@ -264,6 +279,83 @@ def read_calibration(path: Path) -> Calibration:
         ) from None
 
 
+# --------------------------------------------------------------------------- config checks
+
+
+_WAVEFORMS = ("singleFrameChirp", "advancedFrameChirp")
+_PROFILE_FIELDS = (  # (Profile attribute, rlProfileCfg_t key, SI units per JSON unit)
+    ("start_freq_hz", "startFreqConst_GHz", 1e9),
+    ("slope_hz_per_s", "freqSlopeConst_MHz_usec", 1e12),
+    ("n_samples", "numAdcSamples", 1),
+    ("sample_rate_hz", "digOutSampleRate", 1e3),
+    ("adc_start_s", "adcStartTimeConst_usec", 1e-6),
+    ("idle_s", "idleTimeConst_usec", 1e-6),
+    ("ramp_end_s", "rampEndTime_usec", 1e-6),
+)
+
+
+def _dev_name(d: int) -> str:
+    return f"device {d} ({DEVICES[d]})"
+
+
+def _json_units(v: float, scale: float) -> float | int:
+    """An SI value back in the JSON's units, without float noise (``5.000000000000001`` -> ``5.0``)."""
+    return v if scale == 1 else float(f"{v / scale:.12g}")
+
+
+def _check_device_format(d: DeviceConfig, name: str) -> None:
+    """The one sample layout the reader implements (module notes); anything else is refused by field."""
+    dev, raw = _dev_name(d.device_id), "rawDataCaptureConfig"
+    if d.rx_mask != 0xF:
+        raise FormatError(f"{name!r}: device {d.device_id} rxChannelEn is {hex(d.rx_mask)}; the cascade records all 4 RX (0xF)")
+    if d.waveform not in _WAVEFORMS:
+        raise FormatError(
+            f"{name!r}: {dev} waveformType is {d.waveform!r}; the cascade reader reads chirp frames only "
+            f"({', '.join(map(repr, _WAVEFORMS))}): re-record with a frame config"
+        )
+    if d.adc_bits != 2:
+        raise FormatError(f"{name!r}: {dev} rlAdcOutCfg_t.fmt.b2AdcBits is {d.adc_bits!r}; only 16-bit captures (2) are supported")
+    if d.adc_fmt != 1:
+        kind = {0: "real", 2: "complex2x"}.get(d.adc_fmt, "not a TI format")
+        raise FormatError(
+            f"{name!r}: {dev} rlAdcOutCfg_t.fmt.b2AdcOutFmt is {d.adc_fmt!r} ({kind}); the cascade reader reads "
+            "complex1x (1) only, the int16 I,Q layout of TI readBinFile: re-record with b2AdcOutFmt 1"
+        )
+    if d.iq_swap not in (0, 1):
+        raise FormatError(f"{name!r}: {dev} {raw}.rlDevDataFmtCfg_t.iqSwapSel is {d.iq_swap!r}; valid: 0 (I first), 1 (Q first)")
+    if d.ch_interleave not in (None, 0):
+        raise FormatError(
+            f"{name!r}: {dev} {raw}.rlDevDataFmtCfg_t.chInterleave is {d.ch_interleave!r}; the cascade reader reads "
+            "interleaved data only (chInterleave 0: RX fastest, TI readBinFile): fix the JSON if it is wrong, "
+            "else re-record with chInterleave 0"
+        )
+    if d.transfer_fmt_pkt0 != 1:
+        raise FormatError(
+            f"{name!r}: {dev} {raw}.rlDevDataPathCfg_t.transferFmtPkt0 is {hex(d.transfer_fmt_pkt0)}; only ADC-only "
+            "data (0x1) is supported (CP/CQ words would be read as samples): re-record with transferFmtPkt0 0x1"
+        )
+
+
+def _check_same_chirps(tabs: Sequence[TxConfigTable], name: str) -> None:
+    """Every slave chirps as the master: same profile and per-chirp start frequency (the store keeps one per radar)."""
+    fix = "the four chips must chirp alike: fix the JSON if it is wrong, else re-record with the master's profile on every device"
+    p0 = tabs[0].profile
+    for d, tab in enumerate(tabs[1:], 1):
+        for attr, key, scale in _PROFILE_FIELDS:
+            v, v0 = getattr(tab.profile, attr), getattr(p0, attr)
+            if v != v0:
+                raise FormatError(
+                    f"{name!r}: {_dev_name(d)} rlProfileCfg_t.{key} is {_json_units(v, scale)!r} but the master's "
+                    f"is {_json_units(v0, scale)!r}; {fix}"
+                )
+        for c, (ch, ch0) in enumerate(zip(tab.chirps, tabs[0].chirps)):
+            if ch.start_freq_var_hz != ch0.start_freq_var_hz:
+                raise FormatError(
+                    f"{name!r}: {_dev_name(d)} tx_config {c} rlChirpCfg_t.startFreqVar_MHz is "
+                    f"{_json_units(ch.start_freq_var_hz, 1e6)!r} but the master's is {_json_units(ch0.start_freq_var_hz, 1e6)!r}; {fix}"
+                )
+
+
 # --------------------------------------------------------------------------- reader
 
 
@@ -327,18 +419,55 @@ class CascadeReader:
             raise FormatError(f"{name!r}: mmWaveDevices ids are {ids}; a cascade config has devices 0, 1, 2, 3 (master, slave1..3)")
         d0 = cfg.devices[0]
         for d in cfg.devices:
-            if d.rx_mask != 0xF:
-                raise FormatError(f"{name!r}: device {d.device_id} rxChannelEn is {hex(d.rx_mask)}; the cascade records all 4 RX (0xF)")
-            if d.adc_bits != 2 or d.adc_fmt not in (1, 2):
-                raise FormatError(f"{name!r}: device {d.device_id} ADC format b2AdcBits={d.adc_bits}, b2AdcOutFmt={d.adc_fmt}; only 16-bit complex (2, 1) is supported")
+            _check_device_format(d, name)
             if d.frame != d0.frame:
-                raise FormatError(f"{name!r}: device {d.device_id} frame config differs from the master's; all four chips must share it")
+                k = next(f.name for f in fields(d.frame) if getattr(d.frame, f.name) != getattr(d0.frame, f.name))
+                raise FormatError(
+                    f"{name!r}: device {d.device_id} frame config differs from the master's ({k} is "
+                    f"{getattr(d.frame, k)!r}, the master's {getattr(d0.frame, k)!r}); all four chips must share it"
+                )
         return cfg.devices
+
+    def _beams(self, fr: FrameConfig, tx_sets: list[list[int]], mmwave: Path, beamforming: bool) -> list[float] | None:
+        """Option ``beam_azimuth_deg``, checked: one angle per tx_config of a TX-beamforming capture, else absent."""
+        beams = self.options.get("beam_azimuth_deg")
+        path = self.capture.path
+        if not beamforming:
+            if beams is not None:
+                raise FormatError(
+                    f"capture {path!r}: option beam_azimuth_deg is {beams!r} but {mmwave.name!r} fires one TX per chirp "
+                    "(TDM-MIMO); the option applies to TX-beamforming captures only: remove it"
+                )
+            return None
+        n_txc = fr.n_tx_config
+        if beams is None or not isinstance(beams, (list, tuple)) or len(beams) != n_txc:
+            if fr.advanced and fr.n_chirps == 1 and all(len(s) > 1 for s in tx_sets):  # frame-based steering (2.5)
+                raise FormatError(
+                    f"capture {path!r} is a TX-beamforming capture with {n_txc} bursts; give option "
+                    f"beam_azimuth_deg with {n_txc} angles (got {beams!r})"
+                )
+            c = next(c for c, s in enumerate(tx_sets) if len(s) > 1)
+            unit = "chirp slot" if not fr.advanced else "burst" if fr.n_chirps == 1 else "tx_config (burst x chirp slot)"
+            raise FormatError(
+                f"capture {path!r}: {mmwave.name!r} tx_config {c} (chirp {fr.chirp_index(c)}) enables "
+                f"{' and '.join(f'TX{t + 1}' for t in tx_sets[c])} together; several TX per chirp is TX beamforming, so "
+                f"give option beam_azimuth_deg with {n_txc} angles, one per {unit} (got {beams!r}), or for TDM-MIMO "
+                "enable one TX per chirp (rlChirpCfg_t.txEnable)"
+            )
+        bad = next((b for b in beams if isinstance(b, bool) or not isinstance(b, (int, float))
+                    or not -90.0 <= float(b) <= 90.0), None)
+        if bad is not None:
+            raise FormatError(
+                f"capture {path!r}: option beam_azimuth_deg holds {bad!r}; give angles in degrees "
+                "within [-90, 90], one per burst"
+            )
+        return list(beams)
 
     def probe(self) -> list[FmcwPart]:
         mmwave = self._mmwave()
         devs = self._devices(read_mmwave_json(mmwave))
         tabs = [tx_config_table(d, mmwave) for d in devs]
+        _check_same_chirps(tabs, mmwave.name)
         prof, fr = tabs[0].profile, devs[0].frame
         n_txc = fr.n_tx_config
         tx_sets = [[3 * d + b for d in range(4) for b in range(3) if tabs[d].chirps[c].tx_enable >> b & 1] for c in range(n_txc)]
@@ -354,26 +483,19 @@ class CascadeReader:
         skip = int(self.skip)
         if n_rec - skip < 1:
             raise FormatError(f"capture folder {self.folder.name!r} holds {n_rec} frame(s); nothing is left after skip_first_frame")
+        notes: dict[str, str] = {}
+        if n_rec < fr.n_frames:
+            notes["frame_count_warning"] = (
+                f"capture folder {self.folder.name!r}: the index files list {n_rec} frames but {mmwave.name!r} numFrames "
+                f"is {fr.n_frames}, so the recording stopped early; the {n_rec} recorded frames are read"
+                + (" (the first is skipped, skip_first_frame)" if skip else "")
+            )
         weights = np.zeros((n_txc, 12), np.complex64)
-        beams = None
-        beam_note = ""
-        if beamforming:
-            beams = self.options.get("beam_azimuth_deg")
-            if beams is None or not isinstance(beams, (list, tuple)) or len(beams) != n_txc:
-                raise FormatError(
-                    f"capture {self.capture.path!r} is a TX-beamforming capture with {n_txc} bursts; give option "
-                    f"beam_azimuth_deg with {n_txc} angles (got {beams!r})"
-                )
-            bad = next((b for b in beams if isinstance(b, bool) or not isinstance(b, (int, float))
-                        or not -90.0 <= float(b) <= 90.0), None)
-            if bad is not None:
-                raise FormatError(
-                    f"capture {self.capture.path!r}: option beam_azimuth_deg holds {bad!r}; give angles in degrees "
-                    "within [-90, 90], one per burst"
-                )
+        beams = self._beams(fr, tx_sets, mmwave, beamforming)
+        if beams is not None:
             if len(beams) > 1 and 0 < max(abs(float(b)) for b in beams) <= np.pi / 2:
-                beam_note = (f"capture {self.capture.path!r}: every beam_azimuth_deg is within +-{np.pi / 2:.2f}; "
-                             "the angles are degrees, not radians")
+                notes["beam_azimuth_warning"] = (f"capture {self.capture.path!r}: every beam_azimuth_deg is within "
+                                                 f"+-{np.pi / 2:.2f}; the angles are degrees, not radians")
             for c in range(n_txc):
                 weights[c] = cascade_tx_weights(tx_sets[c], float(beams[c]), tabs[0].start_freq_hz[c],
                                                 slope_hz_per_s=prof.slope_hz_per_s, adc_start_s=prof.adc_start_s,
@@ -389,7 +511,7 @@ class CascadeReader:
             calib = read_calibration(self.base_dir / self.options["calibration"])
         ts = np.concatenate([c.timestamps for c in chunks])[skip:] * 1e-9
         self._state = {"chunks": chunks, "frame_bytes": frame_bytes, "frame": fr, "n_sample": prof.n_samples,
-                       "calib": calib, "tx_sets": tx_sets, "prof": prof}
+                       "calib": calib, "tx_sets": tx_sets, "prof": prof, "iq_swap": [bool(d.iq_swap) for d in devs]}
         part = FmcwPart(
             radar=self.capture.radar,
             n_frame=n_rec - skip,
@@ -417,7 +539,9 @@ class CascadeReader:
                 "calibration": str(self.options.get("calibration") or ""),
                 "frame_period_s": fr.period_s,
                 "mmwave_json": mmwave.name,
-            } | ({"beam_azimuth_warning": beam_note} if beam_note else {}),
+                "iq_swap": [bool(d.iq_swap) for d in devs],
+                **notes,
+            },
         )
         return [part]
 
@@ -442,8 +566,9 @@ class CascadeReader:
                     raw = _read_frames(ch.data[d], ch.offsets[d, lo:hi], fb)
                     g = raw.reshape(hi - lo, nb, nl, nc, ns, 4, 2).transpose(1, 3, 0, 2, 5, 4, 6)
                     sl = out[:, :, k : k + hi - lo, :, 4 * d : 4 * d + 4]
-                    sl.real[...] = g[..., 0]
-                    sl.imag[...] = g[..., 1]
+                    i, q = (1, 0) if st["iq_swap"][d] else (0, 1)  # iqSwapSel 1: Q first (raw-formats 1.3)
+                    sl.real[...] = g[..., i]
+                    sl.imag[...] = g[..., q]
                 k += hi - lo
             g0 -= ch.n_frame
         out = out.reshape(nb * nc, nf, nl, 16, ns)

@@ -309,6 +309,19 @@ class MuldarReader:
         cfg = self.config()
         return [cfg.folder / CONFIG_NAME] + [radar_file(cfg.folder, r["idx"]) for r in cfg.radars]
 
+    def _pose_note(self, radar, entry: dict) -> str | None:
+        """A note when configs.yml puts the radar elsewhere than the manifest, whose pose wins (SPEC 2)."""
+        k = self.capture.pose
+        if entry["pose"] is None or k is None or k >= len(radar.poses):
+            return None
+        mine = radar.poses[k]
+        x, y, yaw = entry["pose"]
+        if math.hypot(x - mine.x, y - mine.y) <= 1e-3 and abs((yaw - mine.yaw_deg + 180.0) % 360.0 - 180.0) <= 0.1:
+            return None
+        return (f"configs.yml puts radar {radar.name!r} at [{x:g}, {y:g}, {yaw:g}] but the manifest's pose {k} is "
+                f"[{mine.x:g}, {mine.y:g}, {mine.yaw_deg:g}]; the manifest's pose is used (leave out the radar's "
+                f"poses to use configs.yml's)")
+
     def probe(self) -> list[FmcwPart]:
         cfg = self.config()
         self._check_options(cfg)
@@ -325,6 +338,9 @@ class MuldarReader:
             weights[2 * entry["idx"], 0] = 1.0
             weights[2 * entry["idx"] + 1, 1] = 1.0
             extra = _extra_attrs(cfg, k, entry, source, warning, offsets, slot_radar)
+            note = self._pose_note(radar, entry)
+            if note:
+                extra["pose_warning"] = note
             if cfg.num_trigger is not None and n_frame != cfg.num_trigger:
                 extra["frame_count_warning"] = (
                     f"{path.name} holds {n_frame} frames but configs.yml num_trigger is {cfg.num_trigger} ("

@@ -99,7 +99,7 @@ def test_reingest_does_nothing_and_overwrite_replaces(tmp_path, store_root):
     assert _tree_bytes(Path(store_root) / "experiments") == before and s.open("idem").attrs["source"] == stamp
     # changed layout -> refuse without --overwrite
     m2 = write_native_experiment(tmp_path / "e2", spec_uwb(n_slow=50, seed=9), "idem")
-    with pytest.raises(StoreError, match="--overwrite"):
+    with pytest.raises(StoreError, match=r"different layout \(dims slow_time \d+ -> 50\).*--overwrite"):
         s.ingest(m2)
     rep = s.ingest(m2, overwrite=True)
     assert len(rep.written) == 4 and s.open("idem").sizes["slow_time"] == 50

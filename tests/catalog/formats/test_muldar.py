@@ -217,7 +217,7 @@ def test_ingest_prints_the_readers_warnings(recording, tmp_path):
     manifest = base / "experiment.yaml"
     manifest.write_text(yaml.safe_dump({
         "experiment": "short-rec", "kind": "fmcw",
-        "radars": [{"name": n, "model": "ti-awr2243boost", "poses": [{"x": 0.0, "y": 0.0, "yaw_deg": 90.0}]} for n in NAMES],
+        "radars": [{"name": n, "model": "ti-awr2243boost", "poses": [dict(zip(("x", "y", "yaw_deg"), p))]} for n, p in zip(NAMES, POSES)],
         "captures": [{"pose": 0, "trial": "t000", "format": "muldar", "path": rel, "options": {"start_freq_hz": 76.01e9}}]}))
     r = CliRunner().invoke(app, ["ingest", str(manifest), "--store", str(tmp_path / "store")])
     assert r.exit_code == 0, r.output
@@ -303,3 +303,40 @@ def test_capture_naming_one_radar_gets_only_its_part(recording):
     [part] = reader.probe()
     assert part.radar == "left" and part.extra_attrs["frame_period_s"] == pytest.approx(0.01)
     np.testing.assert_array_equal(reader.read(part, 0, 3), iq[1].astype(np.complex64))
+
+
+def _manifest(base: Path, rel: str, radars: list[dict], name: str = "poses") -> Path:
+    path = base / "experiment.yaml"
+    path.write_text(yaml.safe_dump({"experiment": name, "kind": "fmcw", "radars": radars,
+                                    "captures": [{"pose": 0, "trial": "t000", "format": "muldar", "path": rel}]}))
+    return path
+
+
+def test_poses_left_out_of_the_manifest_come_from_configs_yml(recording, tmp_path):
+    """SPEC 2: the format's own poses are used unless the manifest gives poses (which then win, with a note)."""
+    from radarflow.catalog.store import Store
+
+    base, rel, _ = recording
+    s = Store(str(tmp_path / "store"))
+    s.ingest(_manifest(base, rel, [{"name": n, "model": "ti-awr2243boost"} for n in NAMES]))
+    ds = s.open("poses")
+    np.testing.assert_allclose(ds.pose_xy.values[:, 0], [p[:2] for p in POSES], atol=1e-9)
+    np.testing.assert_allclose(ds.pose_yaw_deg.values[:, 0], [p[2] for p in POSES], atol=1e-9)
+    given = [{"name": n, "model": "ti-awr2243boost", "poses": [{"x": 1.0, "y": 2.0, "yaw_deg": 90.0}]} for n in NAMES]
+    rep = s.ingest(_manifest(base, rel, given, "given"))
+    notes = [w for w in rep.warnings if "configs.yml puts radar" in w]
+    assert len(notes) == 3 and "configs.yml puts radar 'middle' at [0.7285, 0.3531, 135.385] but the " \
+        "manifest's pose 0 is [1, 2, 90]; the manifest's pose is used" in notes[0]
+    assert not [w for w in s.ingest(_manifest(base, rel, [{"name": n, "model": "ti-awr2243boost", "poses": [
+        dict(zip(("x", "y", "yaw_deg"), p))]} for n, p in zip(NAMES, POSES)], "same")).warnings if "puts radar" in w]
+    np.testing.assert_allclose(s.open("given").pose_xy.values[:, 0], [[1.0, 2.0]] * 3)
+
+
+def test_poses_are_required_for_other_formats(tmp_path):
+    from radarflow.schemas.manifest import ManifestError, parse_manifest
+
+    m = {"experiment": "x", "kind": "fmcw", "radars": [{"name": "a", "model": "ti-awr1843boost"}],
+         "captures": [{"radar": "a", "pose": 0, "trial": "t0", "format": "ti-dca1000", "path": "a.bin"}]}
+    with pytest.raises(ManifestError, match=r"radars\[0\]\.poses: required for radar 'a' \(captured as ti-dca1000\); "
+                                            r"only a MulDar recording's configs.yml can supply the poses"):
+        parse_manifest(m)
