@@ -870,11 +870,17 @@ def _inside_base(sources: list[Path], base: Path) -> None:
             )
 
 
-def _consistent(errors: list[str], what: str, values: list, names: list[str]) -> Any:
+def _consistent(errors: list[str], what: str, values: list, names: list[str], same: str = "chirp") -> Any:
+    """The first capture's value, with an error for a capture that differs.
+
+    Equal within 1e-6 relative: some formats store these as float32 (an X4 baseband-iq header's
+    bin length 0.0514 reads 0.05139999836683273), others as decimal text or float64.
+    """
     first = values[0]
     for v, n in zip(values[1:], names[1:]):
-        if np.shape(v) != np.shape(first) or not np.allclose(np.asarray(v), np.asarray(first), rtol=1e-9, atol=0):
-            errors.append(f"{n}: {what} {np.asarray(v).tolist()!r} differs from {names[0]}'s {np.asarray(first).tolist()!r}; every capture of one radar must use the same chirp")
+        if np.shape(v) != np.shape(first) or not np.allclose(np.asarray(v), np.asarray(first), rtol=1e-6, atol=0):
+            errors.append(f"{n}: {what} {np.asarray(v).tolist()!r} differs from {names[0]}'s {np.asarray(first).tolist()!r}; "
+                          f"every capture of one radar must use the same {same}")
             break
     return first
 
@@ -984,7 +990,8 @@ def _uwb_constants(m: Manifest, radars, cells: list[Cell], errors: list[str]):
         mine = [c for c in cells if c.part.radar == r.name]
         where = [f"captures[{c.capture_index}]" for c in mine]
         for k in out:
-            out[k][ri] = _consistent(errors, k, [getattr(c.part, k) for c in mine], where) if mine else np.nan
+            out[k][ri] = _consistent(errors, k, [getattr(c.part, k) for c in mine], where,
+                                     same="range axis and frame rate") if mine else np.nan
     fps = [f for f in out["fps_hz"] if np.isfinite(f)]
     if fps and not np.allclose(fps, fps[0]):
         errors.append(f"radars run at different frame rates {fps!r}; one experiment needs one fps (the slow_time grid)")

@@ -9,6 +9,7 @@ import dask
 import numpy as np
 import pytest
 import xarray as xr
+import yaml
 
 from radarflow.catalog.store import Store, StoreError, open_experiment
 from radarflow.schemas.datasets import build_fmcw, validate
@@ -317,3 +318,29 @@ def test_changed_source_is_named_among_a_cells_many_files(tmp_path, store_root):
     data.write_bytes(bytes(blob))
     with pytest.raises(StoreError, match=r"the content of source '[^']*slave2_0000_data\.bin' \(sha256\) changed"):
         s.ingest(manifest)
+
+
+def test_x4_datafloat_and_baseband_iq_captures_share_one_experiment(tmp_path, store_root):
+    """A baseband-iq header holds float32 (bin length 0.0514 reads 0.05139999836683273): it must still
+    match a datafloat capture's 0.0514 (an outside review found them refused as different)."""
+    from radarflow.catalog.formats.xethru import write_xethru_baseband_iq, write_xethru_datafloat
+
+    rng = np.random.default_rng(3)
+    frames = rng.normal(size=(30, 20)) + 1j * rng.normal(size=(30, 20))
+    counters = np.arange(30)
+    write_xethru_datafloat(tmp_path / "xethru_datafloat_20260101_000000.dat", frames, frame_counter=counters)
+    write_xethru_baseband_iq(tmp_path / "xethru_baseband_iq_20260101_000100.dat", frames, frame_counter=counters,
+                             fps_hz=17.0, range_offset_m=0.18, bin_length_m=0.0514, carrier_hz=7.29e9)
+    (tmp_path / "experiment.yaml").write_text(yaml.safe_dump({
+        "experiment": "x4-mixed", "kind": "uwb",
+        "radars": [{"name": "x4", "model": "xethru-x4m03", "poses": [{"x": 0.0, "y": 0.0, "yaw_deg": 90.0},
+                                                                    {"x": 0.5, "y": 0.0, "yaw_deg": 90.0}]}],
+        "captures": [
+            {"radar": "x4", "pose": 0, "trial": "t0", "format": "xethru-datafloat",
+             "path": "xethru_datafloat_20260101_000000.dat", "options": {"fps": 17.0}},
+            {"radar": "x4", "pose": 1, "trial": "t0", "format": "xethru-baseband-iq",
+             "path": "xethru_baseband_iq_20260101_000100.dat"}]}))
+    rep = Store(store_root).ingest(tmp_path / "experiment.yaml")
+    assert len(rep.written) == 2
+    ds = Store(store_root).open("x4-mixed")
+    assert float(ds.bin_length_m.values[0]) == 0.0514  # the first capture's value
