@@ -172,8 +172,11 @@ def test_mixed_kinds_and_empty_folders(tmp_path):
     _muldar(tmp_path / "rec", [(0, 0, 90)] * 3)
     write_xethru_datafloat(tmp_path / "xethru_datafloat_1.dat", np.ones((2, 4)), frame_counter=np.arange(2))
     text, _ = draft_manifest(tmp_path)
-    assert yaml.safe_load(text)["kind"] == "fmcw"
-    assert "# NOTE: skipped xethru_datafloat_1.dat (xethru-datafloat): a manifest holds one kind (fmcw)" in text
+    assert yaml.safe_load(text)["kind"] == "fmcw"  # 1 MulDar and 1 X4 recording: a tie goes to MulDar
+    assert (
+        "# NOTE: skipped xethru_datafloat_1.dat (xethru-datafloat): a manifest holds one kind: this is a XeThru X4 "
+        "datafloat (uwb) recording; move it into a folder of its own and run `radarflow manifest init` on that folder"
+    ) in text
 
 
 def test_real_x4_recording_drafts_and_ingests_on_the_counter_grid(tmp_path, real_x4_file):
@@ -248,3 +251,123 @@ def test_a_beamforming_cascade_capture_gets_a_gap_for_its_beam_angles(tmp_path):
     (root / "experiment.yaml").write_text(filled)
     m, parts = _probe_all(root / "experiment.yaml")
     assert list(parts[0].beam_azimuth_deg) == [-20.0, 0.0, 20.0] and parts[1].beam_azimuth_deg is None
+
+
+def _x4(path: Path, n_bins: int = 16, counters=range(5), iq: bool = False) -> None:
+    rng = np.random.default_rng(len(str(path)))
+    frames = rng.standard_normal((len(counters), n_bins)) + 1j * rng.standard_normal((len(counters), n_bins))
+    if iq:
+        write_xethru_baseband_iq(path, frames, frame_counter=np.asarray(counters), fps_hz=17.0, range_offset_m=0.18,
+                                 bin_length_m=0.0514, carrier_hz=7.29e9)
+    else:
+        write_xethru_datafloat(path, frames, frame_counter=np.asarray(counters))
+
+
+def test_a_folder_mixing_x4_and_muldar_drafts_the_larger_group_and_says_where_to_draft_the_rest(tmp_path):
+    """Review: X4 files were skipped because a MulDar capture was present, MulDar for being fmcw: nothing drafted."""
+    _muldar(tmp_path / "adcData" / "metal" / "20251118_165138", [(0, 0, 90)] * 3)
+    for stamp in ("20240101_120000", "20240101_121000"):
+        _x4(tmp_path / "x4" / f"xethru_recording_{stamp}" / f"xethru_datafloat_{stamp}.dat")
+    text, _ = draft_manifest(tmp_path)
+    data = yaml.safe_load(text)
+    assert data["kind"] == "uwb" and [c["format"] for c in data["captures"]] == ["xethru-datafloat"] * 2
+    assert "# NOTE: drafted the 2 XeThru X4 (uwb) recording(s), the most of any group here" in text
+    assert (
+        "# NOTE: skipped adcData/metal/20251118_165138 (muldar): a manifest holds one kind: this is a MulDar (fmcw) "
+        f"recording; run `radarflow manifest init {tmp_path / 'adcData'}` for it"
+    ) in text
+    assert "covers every manifest radar" not in text
+
+
+def test_muldar_and_dca1000_recordings_need_manifests_of_their_own(tmp_path):
+    _muldar(tmp_path / "md" / "20251118_165138", [(0, 0, 90)] * 3)
+    (tmp_path / "ti").mkdir()
+    (tmp_path / "ti" / "adc_Raw_0.bin").write_bytes(b"\0" * 64)
+    text, _ = draft_manifest(tmp_path)
+    assert [c["format"] for c in yaml.safe_load(text)["captures"]] == ["muldar"]
+    assert (
+        "# NOTE: skipped ti/adc_Raw_0.bin (ti-dca1000): a MulDar capture covers every manifest radar, so MulDar and "
+        "other FMCW recordings need manifests of their own: this is a TI DCA1000 (fmcw) recording; "
+        f"run `radarflow manifest init {tmp_path / 'ti'}` for it"
+    ) in text
+
+
+def test_a_random_bin_without_mmwave_studio_files_is_not_claimed_as_a_dca1000_capture(tmp_path):
+    """Review: 24 576 random bytes named random.bin were drafted as ti-dca1000 (and outvoted the X4 file)."""
+    (tmp_path / "random.bin").write_bytes(np.random.default_rng(0).bytes(24576))
+    with pytest.raises(FormatError, match=r"no recordings found .*skipped random\.bin: no mmWave Studio"):
+        draft_manifest(tmp_path)
+    _x4(tmp_path / "xethru_datafloat_20240101_120000.dat")
+    text, _ = draft_manifest(tmp_path)
+    data = yaml.safe_load(text)
+    assert data["kind"] == "uwb" and [c["path"] for c in data["captures"]] == ["xethru_datafloat_20240101_120000.dat"]
+    assert (
+        "# NOTE: skipped random.bin: no mmWave Studio .mmwave.json/.setup.json next to it and no DCA1000 packet "
+        "header, so it cannot be told from any other binary file; if it is a DCA1000 capture, give the capture by "
+        "hand (format: ti-dca1000, options.mmwave_json)"
+    ) in text
+    (tmp_path / "random.mmwave.json").write_text("{}")  # with its mmWave Studio file it is a capture again
+    assert "ti-dca1000" in [c["format"] for c in yaml.safe_load(draft_manifest(tmp_path)[0])["captures"]]
+
+
+def test_muldar_recordings_with_another_radar_layout_than_most_are_the_ones_skipped(tmp_path):
+    """Review: the alphabetically first recording (a two-radar car run) set the layout and three table runs were skipped."""
+    rng = np.random.default_rng(0)
+    iq = {i: rng.integers(-100, 100, (6, 2, 1, 4, 256)) + 0j for i in (0, 2)}
+    write_muldar(tmp_path / "adcData" / "car" / "0_left_side_0" / "20251203_103626", iq, chirp=CHIRP,
+                 poses=[(0, 0, 90), (1, 0, 90)])
+    for stamp in ("20251118_165138", "20251118_170001", "20251118_171002"):
+        _muldar(tmp_path / "adcData" / "metal" / stamp, [(0, 0, 90)] * 3)
+    text, _ = draft_manifest(tmp_path)
+    data = yaml.safe_load(text)
+    assert len(data["radars"]) == 3
+    assert [c["path"] for c in data["captures"]] == [f"adcData/metal/2025111{k}" for k in
+                                                     ("8_165138", "8_170001", "8_171002")]
+    assert (
+        "# NOTE: skipped adcData/car/0_left_side_0/20251203_103626 (muldar): it activates radar idx [0, 2], unlike "
+        "the idx [0, 1, 2] of the 3 drafted MulDar recording(s); a MulDar capture covers every manifest radar, so "
+        f"draft it as its own experiment; run `radarflow manifest init {tmp_path / 'adcData' / 'car'}` for it"
+    ) in text
+
+
+def test_x4_parts_and_formats_of_one_session_get_a_note_and_another_bin_count_is_skipped(tmp_path):
+    """Review: a split recording and a datafloat + baseband-iq pair became unrelated trials without a word, and a
+    150-bin recording was drafted next to 180-bin ones (ingest refuses the mix)."""
+    rec = tmp_path / "xethru_recording_20240101_123000"
+    _x4(rec / "xethru_datafloat_20240101_123000.dat", 180, range(0, 20))
+    _x4(rec / "xethru_datafloat_20240101_123500.dat", 180, range(120, 140))
+    pair = tmp_path / "xethru_recording_20240101_122000"
+    _x4(pair / "xethru_baseband_iq_20240101_122000.dat", 180, range(5), iq=True)
+    _x4(pair / "xethru_datafloat_20240101_122000.dat", 180, range(5))
+    _x4(tmp_path / "xethru_recording_20240101_124000" / "xethru_datafloat_20240101_124000.dat", 150)
+    text, gaps = draft_manifest(tmp_path)
+    data = yaml.safe_load(text)
+    assert [c["path"].split("/")[-1] for c in data["captures"]] == [
+        "xethru_baseband_iq_20240101_122000.dat",
+        "xethru_datafloat_20240101_122000.dat",
+        "xethru_datafloat_20240101_123000.dat",
+        "xethru_datafloat_20240101_123500.dat",
+    ]
+    assert (
+        "# NOTE: xethru_baseband_iq_20240101_122000.dat (xethru-baseband-iq, frame counter 0..4), "
+        "xethru_datafloat_20240101_122000.dat (xethru-datafloat, frame counter 0..4) in "
+        "xethru_recording_20240101_122000 look like 2 formats of one X4 session (20240101_122000), drafted as trials "
+        "20240101_122000, 20240101_122000-2: they likely hold the same frames, so keep one of these captures unless "
+        "you want both"
+    ) in text
+    assert (
+        "# NOTE: xethru_datafloat_20240101_123000.dat (xethru-datafloat, frame counter 0..19), "
+        "xethru_datafloat_20240101_123500.dat (xethru-datafloat, frame counter 120..139) in "
+        "xethru_recording_20240101_123000 look like consecutive parts of one X4 session (20240101_123000), drafted as "
+        "trials 20240101_123000, 20240101_123000-20240101_123500 because a capture reads one file; for one trial, "
+        "concatenate the files in this order into one (each record keeps its frame counter, so the gap between the "
+        "parts becomes dropped frames) and make that file the capture's path"
+    ) in text
+    assert text.count("(see the NOTE at the top)") == 4
+    assert (
+        "# NOTE: skipped xethru_recording_20240101_124000/xethru_datafloat_20240101_124000.dat (xethru-datafloat): "
+        "150 range bins of 0.0514 m at 7.29e+09 Hz, unlike the 180 range bins of 0.0514 m at 7.29e+09 Hz of the 4 "
+        "drafted X4 capture(s); ingest needs one range axis per experiment, so draft it as its own experiment; run "
+        f"`radarflow manifest init {tmp_path / 'xethru_recording_20240101_124000'}` for it"
+    ) in text
+    assert len(gaps) == 1 + 3  # the pose, and fps of the three datafloat files (the baseband-iq one has a sidecar)
