@@ -19,7 +19,15 @@ Both are sequences of little-endian records written by the XeThru
 
 Frames are placed on the frame-counter grid: ``slow_time`` k holds counter
 ``counter_min + k``; a dropped frame is a row of NaN with ``frame_valid =
-False`` and ``frame_counter = -1``.  ``slow_time = k / fps``.
+False`` and ``frame_counter = -1``.  ``slow_time = k / fps``.  A record whose
+samples hold NaN/inf is stored the same way (SPEC: NaN means dropped), counted
+in ``stats["nonfinite_frames"]`` and a ``nonfinite_frames_warning`` note.
+
+Checks beyond the record layout: a datafloat file read as baseband (the
+default) must hold at most 192 bins per frame (1536 RF bins decimated by 8,
+raw-formats section 3.5), so RF frames are not silently paired into I|Q; a
+baseband-iq header value (bin length, sampling/carrier frequency, range offset)
+must be finite unless an option overrides it.
 
 Sign convention: the X4 down-conversion gives a reflector at range d the phase
 ``exp(-j 4 pi f_c d / c)`` (SPEC section 1, UWB); the files' ``I + jQ`` is
@@ -35,8 +43,10 @@ from __future__ import annotations
 
 import json
 import math
+import struct
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Any, Callable, ClassVar
 
 import numpy as np
 
@@ -58,6 +68,97 @@ BASEBAND_HEADER = np.dtype(
 DATAFLOAT_OPTIONS = ("fps", "range_offset_m", "bin_length_m", "carrier_hz", "baseband")
 BASEBAND_OPTIONS = ("fps", "range_offset_m", "bin_length_m", "carrier_hz")
 MAX_BINS = 1 << 16
+X4_MAX_BASEBAND_BINS = 192
+"""An X4 frame holds 1536 RF bins at most, decimated by 8 when down-converted (raw-formats 3.5)."""
+NONFINITE_SCAN_BYTES = 32 << 20
+"""Bytes of records read at a time when probe looks for NaN/inf samples."""
+META_FILE = "xethru_recording_meta.dat"
+
+
+@dataclass(frozen=True)
+class _Layout:
+    """One X4 record format: its header and the header field that sizes the payload."""
+
+    format: str
+    what: str
+    prefix: str
+    header: np.dtype
+    key: str
+    key_bytes: int
+
+    def record_bytes(self, k: int) -> int:
+        return self.header.itemsize + self.key_bytes * k
+
+    def describe(self, k: int) -> str:
+        if self.key == "n":
+            return f"12-byte header + {k} float32"
+        return f"24-byte header + {k} I + {k} Q float32"
+
+
+DATAFLOAT = _Layout("xethru-datafloat", "xethru datafloat", "xethru_datafloat_", DATAFLOAT_HEADER, "n", 4)
+BASEBAND_IQ = _Layout("xethru-baseband-iq", "xethru baseband-iq", "xethru_baseband_iq_", BASEBAND_HEADER, "n_bins", 8)
+
+
+def _plain(value: Any) -> str:
+    """A header value as plain text (``362``, ``0.797``, ``nan``), never ``np.uint32(362)``."""
+    return str(value.item() if isinstance(value, np.integer) else value)
+
+
+def _stride_headers(path: Path, size: int, layout: _Layout, record: int) -> np.ndarray:
+    """The headers found every ``record`` bytes (wherever a whole header fits), as ``layout.header`` records."""
+    item = layout.header.itemsize
+    offsets = np.arange(0, size - item + 1, record, dtype=np.int64)
+    raw = np.memmap(path, dtype=np.uint8, mode="r", shape=(size,))
+    return np.ascontiguousarray(raw[offsets[:, None] + np.arange(item)]).view(layout.header).ravel()
+
+
+def _fitting_length(path: Path, size: int, layout: _Layout) -> int | None:
+    """The payload length ``key`` when the whole file parses as ``layout`` (one length, whole records), else None."""
+    if size < layout.header.itemsize:
+        return None
+    k = int(np.fromfile(path, dtype=layout.header, count=1)[0][layout.key])
+    if not 0 < k <= MAX_BINS or size % layout.record_bytes(k):
+        return None
+    return k if bool(np.all(_stride_headers(path, size, layout, layout.record_bytes(k))[layout.key] == k)) else None
+
+
+def _other_format_hint(path: Path, size: int, layout: _Layout) -> str:
+    """``; its layout fits <other format> ...`` when the file parses cleanly as the other X4 format."""
+    other = BASEBAND_IQ if layout is DATAFLOAT else DATAFLOAT
+    k = _fitting_length(path, size, other)
+    if k is None:
+        return ""
+    return f"; its layout fits {other.format} ({other.describe(k)} per record): use format: {other.format}"
+
+
+def _absurd_hint(path: Path, size: int, layout: _Layout, value: int) -> str:
+    """Why a header's payload length is absurd: the other X4 format, big-endian, or not an X4 file."""
+    other = _other_format_hint(path, size, layout)
+    if other:
+        return other
+    swapped = int.from_bytes(struct.pack("<I", value), "big")
+    if 0 < swapped <= MAX_BINS:
+        record = layout.record_bytes(swapped)
+        if size % record == 0:
+            return (
+                f"; read big-endian it is {swapped} and the file is a whole number of {record:,}-byte records "
+                f"({layout.describe(swapped)}): the file looks big-endian (XeThru recordings are little-endian); "
+                f"byte-swap every 4-byte word"
+            )
+        return f"; read big-endian it would be {swapped}: the file may be big-endian, or not a {layout.what} file"
+    return f"; the file does not look like a {layout.what} file (a corrupt header, or another format)"
+
+
+def _folder_message(path: Path, shown: str, layout: _Layout) -> str:
+    """A capture path that names a folder: list the .dat files it holds, this format's first."""
+    dats = sorted(p.name for p in path.iterdir() if p.suffix.lower() == ".dat" and p.name != META_FILE)
+    dats.sort(key=lambda n: not n.startswith(layout.prefix))
+    head = f"{layout.what} path {shown!r} is a folder; path must name one .dat file per capture"
+    if not dats:
+        return f"{head}, and this folder holds no {layout.prefix}*.dat file"
+    listed = ", ".join(dats[:4]) + (f" and {len(dats) - 4} more" if len(dats) > 4 else "")
+    where = shown.rstrip("/")
+    return f"{head} (e.g. path: {where}/{dats[0]}; give each file its own capture entry); it holds {listed}"
 
 
 def sidecar_path(path: Path) -> Path:
@@ -131,8 +232,9 @@ def counter_grid(counters: np.ndarray, path: Path) -> tuple[np.ndarray, np.ndarr
 class _RecordFile:
     """Fixed-size records of one file: header array (memory-mapped) and record size."""
 
-    def __init__(self, path: Path, header: np.dtype, what: str):
+    def __init__(self, path: Path, layout: _Layout):
         self.path = Path(path)
+        header, what = layout.header, layout.what
         if not self.path.is_file():
             raise FormatError(f"{what} file {str(self.path)!r} does not exist; check the capture path")
         self.size = self.path.stat().st_size
@@ -143,22 +245,57 @@ class _RecordFile:
         first = np.fromfile(self.path, dtype=header, count=1)[0]
         self.first = first
         self.header = header
+        self.layout = layout
         self.what = what
 
-    def records(self, payload_bytes: int, layout: str) -> np.ndarray:
-        record = self.header.itemsize + payload_bytes
+    def absurd_hint(self, value: int) -> str:
+        return _absurd_hint(self.path, self.size, self.layout, value)
+
+    def other_format_hint(self) -> str:
+        return _other_format_hint(self.path, self.size, self.layout)
+
+    def records(self, k: int, fix: str) -> np.ndarray:
+        """Every record header, for ``k`` (``layout.key``) per record; ``fix`` is the advice when ``k`` changes."""
+        record = self.layout.record_bytes(k)
         n, rest = divmod(self.size, record)
         if rest:
-            raise FormatError(
-                f"{self.path.name} is {self.size:,} bytes, not a whole number of {record:,}-byte records ({layout}); "
-                f"the last record is cut short by {record - rest:,} bytes: truncate the file to {n * record:,} bytes"
-            )
+            raise FormatError(self._misfit(k, record, fix))
         self.record = record
         self.n_records = n
-        mm = np.memmap(
-            self.path, dtype=np.dtype([("h", self.header), ("p", "V%d" % payload_bytes)]), mode="r", shape=(n,)
-        )
+        rec_type = np.dtype([("h", self.header), ("p", "V%d" % (record - self.header.itemsize))])
+        mm = np.memmap(self.path, dtype=rec_type, mode="r", shape=(n,))
         return np.array(mm["h"])
+
+    def _misfit(self, k: int, record: int, fix: str) -> str:
+        """Why the file is not whole records: a short last record, a length change, or another format."""
+        lay, name, size = self.layout, self.path.name, self.size
+        n, rest = divmod(size, record)
+        heads = _stride_headers(self.path, size, lay, record)
+        keys = heads[lay.key]
+        bad = np.flatnonzero(keys != k)
+        whole = f"{name} is {size:,} bytes, not a whole number of {record:,}-byte records ({lay.describe(k)})"
+        if not bad.size:  # every header where one belongs agrees: only the last record is short
+            return (
+                f"{whole}; the last record is cut short by {record - rest:,} bytes: "
+                f"truncate the file to {n * record:,} bytes"
+            )
+        other = self.other_format_hint()
+        i, v = int(bad[0]), int(keys[bad[0]])
+        if not other and 0 < v <= MAX_BINS and heads["counter"][i] > heads["counter"][i - 1]:
+            return f"{name}: record {i} (byte {i * record:,}) has {lay.key} = {v} but record 0 has {k}; {fix}"
+        return (
+            f"{whole}, and where record {i} should start (byte {i * record:,}) the header reads {lay.key} = {v:,}, "
+            f"not {k}: the file does not look like a {lay.format} file{other or ' (do not truncate it)'}"
+        )
+
+    def nonfinite(self) -> np.ndarray:
+        """(n_records,) bool: records whose payload holds a NaN or inf sample."""
+        per = max(1, NONFINITE_SCAN_BYTES // self.record)
+        out = np.zeros(self.n_records, bool)
+        for lo in range(0, self.n_records, per):
+            count = min(per, self.n_records - lo)
+            out[lo : lo + count] = ~np.isfinite(self.payload(lo, count)).all(axis=1)
+        return out
 
     def payload(self, first: int, count: int) -> np.ndarray:
         """float32 payloads of records ``[first, first + count)`` as (count, n_float)."""
@@ -173,17 +310,46 @@ class _RecordFile:
         return raw.reshape(count, self.record)[:, self.header.itemsize :].copy().view("<f4").reshape(count, n_float)
 
 
-def _check_constant(headers: np.ndarray, field: str, path: Path, fix: str) -> None:
+def _i_then_q(payload: np.ndarray, n_bins: int) -> np.ndarray:
+    """(n, 2 bins) float32 I[bins] | Q[bins] as (n, bins) complex64 (no arithmetic: inf stays inf, no warnings)."""
+    out = np.empty((payload.shape[0], n_bins), np.complex64)
+    out.real, out.imag = payload[:, :n_bins], payload[:, n_bins:]
+    return out
+
+
+def _check_constant(
+    headers: np.ndarray, field: str, path: Path, fix: str, hint: Callable[[], str] | None = None
+) -> None:
+    """Refuse a header ``field`` that changes; ``hint()`` (costly: it may scan the file) adds to the message."""
     vals = headers[field]
-    bad = np.flatnonzero(vals != vals[0])
+    same = vals == vals[0]
+    if vals.dtype.kind == "f":
+        same |= np.isnan(vals) & np.isnan(vals[0])  # NaN everywhere is one value (refused by name elsewhere)
+    bad = np.flatnonzero(~same)
     if bad.size:
         i = int(bad[0])
-        raise FormatError(f"{path.name}: record {i} has {field} {vals[i]!r} but record 0 has {vals[0]!r}; {fix}")
+        raise FormatError(
+            f"{path.name}: record {i} has {field} {_plain(vals[i])} but record 0 has {_plain(vals[0])}; {fix}"
+            f"{hint() if hint else ''}"
+        )
+
+
+def _check_finite_header(headers: np.ndarray, fields: tuple[str, ...], path: Path) -> None:
+    for field in fields:
+        bad = np.flatnonzero(~np.isfinite(headers[field]))
+        if bad.size:
+            i = int(bad[0])
+            raise FormatError(
+                f"{path.name}: record {i} has {field} = {_plain(headers[field][i])} in its header; "
+                f"a baseband-iq header value must be a finite number (the record is damaged or this is not an X4 baseband-iq file"
+                f"{'' if field == 'sampling_hz' else f'; options.{field} overrides it'})"
+            )
 
 
 class _XethruReader:
     format: ClassVar[str]
     options_valid: ClassVar[tuple[str, ...]]
+    layout: ClassVar[_Layout]
 
     def __init__(self, capture, base_dir: Path, radars=None):
         self.capture = capture
@@ -197,7 +363,9 @@ class _XethruReader:
         side = sidecar_path(self.path)
         return [self.path] + ([side] if side.is_file() else [])
 
-    def _check_options(self) -> None:
+    def _check_path_and_options(self) -> None:
+        if self.path.is_dir():  # before the options: a folder is the first thing to fix
+            raise FormatError(_folder_message(self.path, self.capture.path, self.layout))
         unknown = sorted(set(self.options) - set(self.options_valid))
         if unknown:
             raise FormatError(
@@ -220,6 +388,13 @@ class _XethruReader:
     ) -> UwbPart:
         self._counters = np.asarray(counters, np.int64)
         grid, valid = counter_grid(self._counters, self.path)
+        self._bad = self._file.nonfinite()
+        stats = {"dropped_frames": int(grid.size - self._counters.size), "records": int(self._counters.size)}
+        if self._bad.any():
+            rows = self._counters[self._bad] - self._counters[0]
+            grid[rows], valid[rows] = -1, False
+            stats["nonfinite_frames"] = int(self._bad.sum())
+            extra = {**extra, "nonfinite_frames_warning": self._nonfinite_note(stats["nonfinite_frames"])}
         return UwbPart(
             radar=self.radar,
             n_slow_time=grid.size,
@@ -231,7 +406,15 @@ class _XethruReader:
             frame_counter=grid,
             frame_valid=valid,
             extra_attrs=extra,
-            stats={"dropped_frames": int(grid.size - self._counters.size), "records": int(self._counters.size)},
+            stats=stats,
+        )
+
+    def _nonfinite_note(self, count: int) -> str:
+        i = int(np.argmax(self._bad))
+        return (
+            f"capture {self.capture.path!r}: {count} of {self._counters.size} frames hold NaN/inf samples (first: "
+            f"record {i}, frame counter {int(self._counters[i])}); they are stored as dropped frames "
+            f"(NaN, frame_valid false, frame_counter -1)"
         )
 
     def read(self, part: UwbPart, start: int, stop: int) -> np.ndarray:
@@ -244,9 +427,9 @@ class _XethruReader:
         lo, hi = np.searchsorted(self._counters, [c0 + start, c0 + stop])
         out = np.full((stop - start, part.n_range_bin), np.nan + 1j * np.nan, np.complex64)
         if hi > lo:
-            out[self._counters[lo:hi] - c0 - start] = self._decode(
-                self._file.payload(int(lo), int(hi - lo)), part.n_range_bin
-            )
+            rows = self._decode(self._file.payload(int(lo), int(hi - lo)), part.n_range_bin)
+            rows[self._bad[lo:hi]] = np.nan + 1j * np.nan  # a frame with any NaN/inf sample is a dropped frame
+            out[self._counters[lo:hi] - c0 - start] = rows
         return out
 
 
@@ -256,9 +439,10 @@ class XethruDatafloatReader(_XethruReader):
 
     format: ClassVar[str] = "xethru-datafloat"
     options_valid = DATAFLOAT_OPTIONS
+    layout = DATAFLOAT
 
     def probe(self) -> list[UwbPart]:
-        self._check_options()
+        self._check_path_and_options()
         fps = self._fps()
         baseband = self.options.get("baseband", True)
         if not isinstance(baseband, bool):
@@ -266,15 +450,12 @@ class XethruDatafloatReader(_XethruReader):
                 f"{self.path.name}: options.baseband = {baseband!r}; give true (down-converted I|Q frames) or false (RF)"
             )
         self._baseband = baseband
-        rf = _RecordFile(self.path, DATAFLOAT_HEADER, "xethru datafloat")
+        rf = _RecordFile(self.path, DATAFLOAT)
         n = int(rf.first["n"])
-        if n == 0 or n > MAX_BINS or (baseband and n % 2):
-            raise FormatError(
-                f"{self.path.name}: record 0 holds N = {n} floats; a {'baseband frame holds 2 x bins (I then Q)' if baseband else 'frame holds 1..65536 RF samples'}"
-                f"{' - set options.baseband: false for RF frames' if baseband and n % 2 else ''}"
-            )
-        headers = rf.records(4 * n, f"12-byte header + {n} float32")
-        _check_constant(headers, "n", self.path, "a datafloat file holds frames of one length; split it")
+        self._check_length(rf, n, baseband)
+        fix = "a datafloat file holds frames of one length; split it"
+        headers = rf.records(n, fix)
+        _check_constant(headers, "n", self.path, fix, rf.other_format_hint)
         self._file = rf
         n_bins = n // 2 if baseband else n
         opts = self.options
@@ -290,9 +471,29 @@ class XethruDatafloatReader(_XethruReader):
             )
         ]
 
+    def _check_length(self, rf: _RecordFile, n: int, baseband: bool) -> None:
+        name = self.path.name
+        if n == 0 or n > MAX_BINS:
+            raise FormatError(
+                f"{name}: record 0 holds N = {n} floats; a datafloat record holds 1..{MAX_BINS} floats"
+                f"{rf.absurd_hint(n)}"
+            )
+        if baseband and n % 2:
+            raise FormatError(
+                f"{name}: record 0 holds N = {n} floats; a baseband frame holds 2 x bins (I then Q)"
+                f" - set options.baseband: false for RF frames"
+            )
+        if baseband and n // 2 > X4_MAX_BASEBAND_BINS:
+            how = "is true" if "baseband" in self.options else "defaults to true"
+            raise FormatError(
+                f"{name}: record 0 holds N = {n} floats, {n // 2} complex bins if read as baseband I|Q "
+                f"(options.baseband {how}), but X4 baseband frames hold at most {X4_MAX_BASEBAND_BINS} bins "
+                f"(1536 RF bins decimated by 8): these are RF frames; add options: {{baseband: false}} to the capture"
+            )
+
     def _decode(self, payload: np.ndarray, n_bins: int) -> np.ndarray:
         if self._baseband:
-            return payload[:, :n_bins] + 1j * payload[:, n_bins:]
+            return _i_then_q(payload, n_bins)
         return payload.astype(np.complex64)
 
 
@@ -302,20 +503,27 @@ class XethruBasebandIqReader(_XethruReader):
 
     format: ClassVar[str] = "xethru-baseband-iq"
     options_valid = BASEBAND_OPTIONS
+    layout = BASEBAND_IQ
 
     def probe(self) -> list[UwbPart]:
-        self._check_options()
+        self._check_path_and_options()
         fps = self._fps()
-        rf = _RecordFile(self.path, BASEBAND_HEADER, "xethru baseband-iq")
+        rf = _RecordFile(self.path, BASEBAND_IQ)
         n = int(rf.first["n_bins"])
         if n == 0 or n > MAX_BINS:
-            raise FormatError(f"{self.path.name}: record 0 has n_bins = {n}; a baseband-iq record holds 1..65536 bins")
-        headers = rf.records(8 * n, f"24-byte header + {n} I + {n} Q float32")
+            raise FormatError(
+                f"{self.path.name}: record 0 has n_bins = {n}; a baseband-iq record holds 1..{MAX_BINS} bins"
+                f"{rf.absurd_hint(n)}"
+            )
         fix = "the X4 settings changed mid-recording; split the file there"
-        for field in ("n_bins", "bin_length_m", "carrier_hz", "range_offset_m"):
+        headers = rf.records(n, fix)
+        opts = self.options
+        fields = ("bin_length_m", "sampling_hz", "carrier_hz", "range_offset_m")
+        _check_constant(headers, "n_bins", self.path, fix, rf.other_format_hint)
+        _check_finite_header(headers, tuple(f for f in fields if f not in opts), self.path)
+        for field in ("bin_length_m", "carrier_hz", "range_offset_m"):
             _check_constant(headers, field, self.path, fix)
         self._file = rf
-        opts = self.options
         h = headers[0]
         return [
             self._part(
@@ -330,7 +538,7 @@ class XethruBasebandIqReader(_XethruReader):
         ]
 
     def _decode(self, payload: np.ndarray, n_bins: int) -> np.ndarray:
-        return payload[:, :n_bins] + 1j * payload[:, n_bins:]
+        return _i_then_q(payload, n_bins)
 
 
 def _frames_counters(frames: np.ndarray, frame_counter: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
