@@ -50,6 +50,13 @@ import zarr
 
 from radarflow.catalog.formats import reader_for
 from radarflow.catalog.formats.base import FmcwPart, FormatError, UwbPart
+from radarflow.catalog.plausible import (
+    element_count_errors,
+    element_errors,
+    fmcw_chirp_errors,
+    tx_weight_errors,
+    uwb_errors,
+)
 from radarflow.catalog.storage import DEFAULT_STORE, Location
 from radarflow.catalog.version import code_version
 from radarflow.schemas.conventions import element_table
@@ -398,7 +405,7 @@ class Store:
             "ledger": {"cells": len(led), "sources": n_sources, "data_version": report.data_version},
             "code_version": code_version(),
         }
-        new = {"truth": json.dumps(plan.truth), "description": plan.manifest.description}
+        new = {"truth": json.dumps(plan.truth), "description": plan.description}
         old_source = json.loads(group.attrs.get("source", "{}"))
         old_source.pop("ingested_utc", None)
         if not report.written and old_source.get("ledger") == source["ledger"] \
@@ -574,6 +581,8 @@ class _Plan:
     frame_chunk: int
     truth: list
     background: list
+    description: str = ""
+    carried: dict = field(default_factory=dict)  # attrs a native import keeps from its file (capture_attrs, offsets)
 
     def dims(self) -> dict[str, int]:
         p0 = self.cells[0].part
@@ -649,7 +658,7 @@ class _Plan:
             "schema_version": SCHEMA_VERSION,
             "experiment": self.manifest.experiment,
             "kind": self.kind,
-            "description": self.manifest.description,
+            "description": self.description,
             "truth": json.dumps(self.truth),
             "background_cells": json.dumps(self.background),
             "capture_attrs": json.dumps(self.capture_attrs(), sort_keys=True, default=_jsonable),
@@ -657,6 +666,8 @@ class _Plan:
         }
         offsets = [c.part.extra_attrs.get("rx_start_offsets_hz") for c in self.cells if getattr(c.part, "extra_attrs", None)]
         offsets = [o for o in offsets if o is not None]
+        if not offsets and "rx_start_offsets_hz" in self.carried:
+            offsets = [self.carried["rx_start_offsets_hz"]]
         if offsets:  # MulDar: receiving x transmitting radar start-frequency offsets (SPEC section 2)
             attrs["rx_start_offsets_hz"] = json.dumps(np.asarray(offsets[0], float).tolist())
         ds = xr.Dataset(data_vars, coords=coords, attrs=attrs)
@@ -669,11 +680,11 @@ class _Plan:
 
     def capture_attrs(self) -> dict:
         """What the readers report beyond SPEC's variables (warnings, offsets, drop counts), per cell."""
-        out = {}
+        out = dict(self.carried.get("capture_attrs", {}))  # a native import: what the first ingest's readers said
         for c in self.cells:
             extra = {**getattr(c.part, "extra_attrs", {}), **({"stats": c.part.stats} if c.part.stats else {})}
             if extra:
-                out[c.key] = extra
+                out[c.key] = {**out.get(c.key, {}), **extra}
         return out
 
     def write_template(self, zstore, fault) -> None:
@@ -811,13 +822,9 @@ def _plan(m: Manifest, base: Path, mpath: Path) -> _Plan:
     radars = list(m.radars)
     truth = [t.model_dump(mode="json", exclude_none=True) for t in m.truth]
     static_override: dict[str, np.ndarray] = {}
+    description, carried = m.description, {}
     if native:
-        reader = probes[0][1]
-        if reader.kind != m.kind:
-            _fail([f"captures[0]: the native file is a {reader.kind!r} experiment but the manifest says kind {m.kind!r}"], mpath)
-        radars = radars or reader.radars()
-        truth = truth or reader.truth()
-        static_override = reader.static()
+        radars, truth, description, carried, static_override = _native_inputs(m, probes[0][1], mpath)
     names = [r.name for r in radars]
     orientations: dict[float, None] = {}
     trials: dict[str, None] = {}
@@ -851,11 +858,82 @@ def _plan(m: Manifest, base: Path, mpath: Path) -> _Plan:
     per_radar, static = (_fmcw_constants if m.kind == "fmcw" else _uwb_constants)(m, radars, cells, errors)
     static.update(static_override)
     _fail(errors, mpath)
+    _fail(_plausibility(m, radars, cells, per_radar, static) + _truth_errors(m, truth, tlist), mpath)
     n_frame = max((c.part.n_frame if m.kind == "fmcw" else c.part.n_slow_time) for c in cells)
     p0 = cells[0].part
     frame_bytes = 8 * (p0.n_tx_config * p0.n_chirp * p0.n_rx * p0.n_sample if m.kind == "fmcw" else p0.n_range_bin)
     frame_chunk = int(max(1, min(n_frame, CHUNK_TARGET_BYTES // frame_bytes)))
-    return _Plan(m, base, m.kind, radars, olist, tlist, cells, static, per_radar, n_frame, frame_chunk, truth, background)
+    keys = {c.key for c in cells}
+    carried["capture_attrs"] = {k: v for k, v in carried.get("capture_attrs", {}).items() if k in keys}
+    return _Plan(m, base, m.kind, radars, olist, tlist, cells, static, per_radar, n_frame, frame_chunk, truth, background,
+                 description, carried)
+
+
+def _native_inputs(m: Manifest, reader, mpath: Path) -> tuple[list, list, str, dict, dict]:
+    """What a native file gives where the manifest does not: radars, truth, description, carried attrs, elements."""
+    if reader.kind != m.kind:
+        _fail([f"captures[0]: the native file is a {reader.kind!r} experiment but the manifest says kind {m.kind!r}"], mpath)
+    radars = list(m.radars) or reader.radars()
+    try:
+        truth = [t.model_dump(mode="json", exclude_none=True) for t in m.truth] or reader.truth()
+        carried = reader.carried_attrs()
+    except FormatError as e:
+        _fail([f"captures[0] ({m.captures[0].path}): {e}"], mpath)
+    description = m.description or reader.description()  # an import without a description keeps the file's
+    static = reader.static()
+    if m.kind == "fmcw":  # before the per-radar arrays are sized by the models' tables
+        _fail(element_count_errors(_capture_where(m, 0), radars, static["tx_pos"].shape[1], static["rx_pos"].shape[1]), mpath)
+    return radars, truth, description, carried, static
+
+
+def _capture_where(m: Manifest, i: int) -> str:
+    """``captures[i] (path):``, with the file named for a native capture (its variables are the file's)."""
+    cap = m.captures[i]
+    native = f" native file {Path(cap.path).name!r}:" if cap.format == "native" else ""
+    return f"captures[{i}] ({cap.path}):{native}"
+
+
+def _radar_where(m: Manifest, cells: list[Cell], ri: int, name: str) -> str | None:
+    """Where a radar's constants come from, for messages: its first capture (None: it has no capture)."""
+    c = next((c for c in cells if c.index[0] == ri), None)
+    return None if c is None else f"{_capture_where(m, c.capture_index)} radar {name!r}"
+
+
+def _plausibility(m: Manifest, radars, cells: list[Cell], per_radar: dict, static: dict) -> list[str]:
+    """Physical plausibility of every radar's constants (:mod:`radarflow.catalog.plausible`), one line each."""
+    errors: list[str] = []
+    for ri, r in enumerate(radars):
+        where = _radar_where(m, cells, ri, r.name)
+        if where is None:
+            continue
+        if m.kind == "fmcw":
+            errors += fmcw_chirp_errors(where, r.model, {k: v[ri] for k, v in per_radar.items()}, cells[0].part.n_sample)
+            errors += element_errors(where, r.model, static["rx_pos"][ri], static["tx_pos"][ri])
+        else:
+            errors += uwb_errors(where, {k: v[ri] for k, v in per_radar.items()})
+    if m.kind == "fmcw":
+        captured = [any(c.index[0] == ri for c in cells) for ri in range(len(radars))]
+        errors += tx_weight_errors(_capture_where(m, cells[0].capture_index), per_radar["tx_weights"],
+                                   static["tx_config_radar"], [r.name for r in radars], captured)
+    return errors
+
+
+def _truth_errors(m: Manifest, truth: list, trials: list[str]) -> list[str]:
+    """Truth entries naming a trial the experiment lacks (the manifest's own check cannot see a native file's trials)."""
+    if not any(c.format == "native" for c in m.captures):
+        return []  # the manifest's check_semantics has compared them with the captures' trials
+    cap = m.captures[0]
+    shown = ", ".join(repr(t) for t in trials[:8]) + (" ..." if len(trials) > 8 else "")
+    errors = []
+    for i, t in enumerate(truth):
+        if t["trial"] in trials:
+            continue
+        if m.truth:
+            errors.append(f"truth[{i}].trial: {t['trial']!r} is not a trial of native file {cap.path!r} (its trials: {shown})")
+        else:
+            errors.append(f"{_capture_where(m, 0)} attr 'truth' entry [{i}] names "
+                          f"trial {t['trial']!r}, which the file does not hold (its trials: {shown}); fix the name or drop the entry")
+    return errors
 
 
 def _inside_base(sources: list[Path], base: Path) -> None:

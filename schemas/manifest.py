@@ -164,8 +164,9 @@ def check_semantics(m: Manifest, base: Path | None = None) -> list[str]:
             errs.append(f"radars[{i}].poses: required for radar {r.name!r}{how}; "
                         f"only a MulDar recording's configs.yml can supply the poses")
     known = set(m.trials)
+    native = any(c.format == "native" for c in m.captures)  # its trials are in the file: ingest checks them
     for i, t in enumerate(m.truth):
-        if t.trial not in known:
+        if t.trial not in known and not native:
             errs.append(f"truth[{i}].trial: {t.trial!r} has no capture")
         ids = [o.id for o in t.objects]
         for j, o in enumerate(t.objects):

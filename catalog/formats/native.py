@@ -3,7 +3,15 @@
 The file carries exactly SPEC section 3's names; a file built by other tools
 with those names imports too.  Every captured cell becomes one part, with
 ``part.cell = (pose, orientation_deg, trial)``.  Radars, poses, element
-positions and truth come from the file.
+positions and truth come from the file; a manifest's ``radars``, ``truth`` and
+``description`` win when given (its truth is checked against the file's trials
+at plan time).  ``capture_attrs`` and ``rx_start_offsets_hz`` of an earlier
+ingest are kept.
+
+A zip may hold the group at its root (as ``radarflow export`` writes it) or in the one folder it
+holds (``zip -r pt.zip pt.zarr``, or one level more).  Physical plausibility of the values (units
+slipped behind correct unit strings) is checked for every format at plan time:
+:mod:`radarflow.catalog.plausible`.
 
 Two names may be left out of a file built by other tools, because SPEC makes
 them depend on what the source holds: ``frame_time_s`` (SPEC: "where the
@@ -23,11 +31,13 @@ from typing import ClassVar
 import numpy as np
 import xarray as xr
 import zarr
+from pydantic import ValidationError
 
 from radarflow.catalog.formats import register
 from radarflow.catalog.formats.base import FmcwPart, FormatError, UwbPart
+from radarflow.schemas.conventions import FMCW_MODELS, UWB_MODELS
 from radarflow.schemas.datasets import FMCW, UWB, SchemaError, validate
-from radarflow.schemas.manifest import Pose, Radar
+from radarflow.schemas.manifest import Pose, Radar, Truth, validation_messages
 
 MAX_FRAMES = 10_000_000
 """Frames (or slow-time samples) per cell a native file may claim: 163 h of XeThru X4 at 17 fps."""
@@ -84,14 +94,48 @@ def _check_iq_backed(arr: zarr.Array, dims: list[str], path: Path) -> None:
         )
 
 
+_ZIP_CLUTTER = ("__MACOSX", ".DS_Store")
+"""Top-level zip entries that archivers add beside the content (macOS Finder's resource forks)."""
+MAX_ZIP_DEPTH = 2
+"""Folders a zip may wrap the group in: ``zip -r pt.zip pt.zarr`` gives one, ``zip -r pt.zip export/pt.zarr`` two."""
+
+
+def zip_group_path(path: Path) -> str:
+    """Where in a zip the experiment group sits: ``""`` (the root, as ``radarflow export`` writes it) or the one
+    folder the zip holds (``zip -r pt.zip pt.zarr``), at most :data:`MAX_ZIP_DEPTH` levels down."""
+    with zipfile.ZipFile(path) as zf:
+        names = [n for n in zf.namelist() if n.split("/", 1)[0] not in _ZIP_CLUTTER]
+    prefix = ""
+    for _ in range(MAX_ZIP_DEPTH + 1):
+        if f"{prefix}zarr.json" in names:
+            return prefix.rstrip("/")
+        below = [n[len(prefix):] for n in names if n.startswith(prefix)]
+        tops = {n.split("/", 1)[0] for n in below if n}
+        folders = {n.split("/", 1)[0] for n in below if "/" in n}
+        if len(tops) != 1 or tops != folders:
+            break
+        prefix += f"{tops.pop()}/"
+    where = f"its folder {prefix.rstrip('/')!r}" if prefix else "its root"
+    folder = prefix.rstrip("/").rsplit("/", 1)[-1] or f"{path.stem}.zarr"
+    raise FormatError(
+        f"native file {path.name!r}: no zarr group (zarr.json) at {where}; zip the folder's contents, not the folder "
+        f"(cd {folder} && zip -r ../{path.name} .), or write the zip with 'radarflow export'"
+    )
+
+
 def open_native(path: Path) -> xr.Dataset:
-    """Open an exported experiment lazily; raise :class:`FormatError` naming the file."""
+    """Open an exported experiment lazily; raise :class:`FormatError` naming the file.
+
+    A zip may hold the group at its root (``radarflow export``) or inside the one folder it holds
+    (``zip -r pt.zip pt.zarr``): :func:`zip_group_path`.
+    """
     if not path.exists():
         raise FormatError(f"native file {str(path)!r} does not exist; give the exported .zarr folder or .zip")
     try:
+        group = zip_group_path(path) if path.suffix == ".zip" else ""
         store = zarr.storage.ZipStore(path, mode="r") if path.suffix == ".zip" else path
-        _check_claimed_shapes(zarr.open_group(store, mode="r", zarr_format=3), path)
-        return xr.open_zarr(store, consolidated=False, chunks={}, zarr_format=3)
+        _check_claimed_shapes(zarr.open_group(store, path=group, mode="r", zarr_format=3), path)
+        return xr.open_zarr(store, group=group or None, consolidated=False, chunks={}, zarr_format=3)
     except FormatError:
         raise
     except (OSError, ValueError, KeyError, zipfile.BadZipFile, zarr.errors.BaseZarrError) as e:
@@ -132,10 +176,38 @@ class NativeReader:
         return out
 
     def truth(self) -> list:
+        """The file's truth, each entry checked as a manifest's ``truth:`` entry is (its trials: at plan time)."""
         try:
-            return json.loads(self.ds.attrs.get("truth", "[]"))
+            truth = json.loads(self.ds.attrs.get("truth", "[]"))
         except ValueError:
             raise FormatError(f"native file {self.path.name!r}: attr 'truth' is not JSON; fix or remove it") from None
+        if not isinstance(truth, list):
+            raise FormatError(f"native file {self.path.name!r}: attr 'truth' is a JSON {type(truth).__name__}; "
+                              f"expected a list of {{trial, objects}} entries (SPEC section 2)")
+        out = []
+        for i, entry in enumerate(truth):
+            try:
+                out.append(Truth.model_validate(entry).model_dump(mode="json", exclude_none=True))
+            except ValidationError as e:
+                raise FormatError(f"native file {self.path.name!r}: attr 'truth' entry [{i}]: {validation_messages(e)[0]}") from None
+        return out
+
+    def description(self) -> str:
+        return str(self.ds.attrs.get("description", ""))
+
+    def carried_attrs(self) -> dict:
+        """Attrs of an earlier ingest that a re-import keeps: ``capture_attrs`` (per cell, what the raw
+        readers reported) and MulDar's ``rx_start_offsets_hz`` (the offsets the files did not hold)."""
+        out: dict = {}
+        for key in ("capture_attrs", "rx_start_offsets_hz"):
+            if key in self.ds.attrs:
+                try:
+                    out[key] = json.loads(self.ds.attrs[key]) if isinstance(self.ds.attrs[key], str) else self.ds.attrs[key]
+                except ValueError:
+                    raise FormatError(f"native file {self.path.name!r}: attr {key!r} is not JSON; fix or remove it") from None
+        if not isinstance(out.get("capture_attrs", {}), dict):
+            raise FormatError(f"native file {self.path.name!r}: attr 'capture_attrs' is not a JSON object keyed by cell")
+        return out
 
     def probe(self) -> list:
         ds = self.ds
@@ -146,6 +218,7 @@ class NativeReader:
         except SchemaError as e:
             raise FormatError(f"native file {self.path.name!r}: {e}") from None
         self._check_small_values()
+        self._check_models()
         captured = np.asarray(ds["captured"].values)
         parts = []
         for r, p, o, t in zip(*np.nonzero(captured)):
@@ -162,6 +235,13 @@ class NativeReader:
             vals = np.asarray(self.ds[name].values)
             if not np.isfinite(vals).all():
                 raise FormatError(f"native file {self.path.name!r}: variable {name!r} holds NaN/inf; fix the file")
+
+    def _check_models(self) -> None:
+        models = FMCW_MODELS if self.kind == "fmcw" else UWB_MODELS
+        for name, model in zip(self.ds["radar"].values.tolist(), self.ds["radar_model"].values.tolist()):
+            if model not in models:
+                raise FormatError(f"native file {self.path.name!r}: variable 'radar_model' of radar {name!r} is "
+                                  f"{model!r}; valid {self.kind} models: {', '.join(models)}")
 
     def _check_iq_finite(self, parts) -> None:
         # A full pass over the data before anything is written: a bad file writes nothing.
