@@ -529,11 +529,19 @@ def open_experiment(name: str, store: str | os.PathLike | None = None) -> xr.Dat
 
 
 def _zip_dir(folder: Path, target: Path) -> None:
-    """Zip a zarr folder the way zarr's ZipStore reads it (stored, paths relative to the root)."""
+    """Zip a zarr folder the way zarr's ZipStore reads it (stored, paths relative to the root).
+
+    Entries carry a fixed time stamp and mode, so exporting the same data twice gives the same bytes
+    (and a re-export imports as "nothing to do", not as a changed source).
+    """
     with zipfile.ZipFile(target, "w", compression=zipfile.ZIP_STORED, allowZip64=True) as zf:
         for p in sorted(folder.rglob("*")):
             if p.is_file():
-                zf.write(p, p.relative_to(folder).as_posix())
+                info = zipfile.ZipInfo(p.relative_to(folder).as_posix(), date_time=(1980, 1, 1, 0, 0, 0))
+                info.external_attr = 0o644 << 16
+                info.file_size = p.stat().st_size  # lets zipfile pick zip64 for a chunk over 2 GiB
+                with open(p, "rb") as fh, zf.open(info, "w") as out:
+                    shutil.copyfileobj(fh, out, 1 << 20)
 
 
 def _lock_is_stale(lock: Path) -> bool:

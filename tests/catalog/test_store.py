@@ -3,6 +3,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import dask
@@ -55,6 +56,15 @@ def test_export_ingest_export_round_trip(tmp_path, store_root):
         x1 = _strip(xr.open_zarr(again if suffix == ".zarr" else _zip(again), consolidated=False))
         x0 = _strip(xr.open_zarr(out if suffix == ".zarr" else _zip(out), consolidated=False))
         assert x1.identical(x0)
+
+
+def test_exporting_the_same_data_twice_gives_the_same_bytes(tmp_path, store_root):
+    s = Store(store_root)
+    s.ingest(write_native_experiment(tmp_path / "e1", build_fmcw(n_frame=3), "twice"))
+    a = s.export("twice", tmp_path / "a.zip")
+    time.sleep(2.1)  # zip time stamps have a 2 s resolution: the second export's files are written later
+    b = s.export("twice", tmp_path / "b.zip")
+    assert a.read_bytes() == b.read_bytes()  # so a re-export re-imports as "nothing to do"
 
 
 def _strip(ds):
