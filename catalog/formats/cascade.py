@@ -23,8 +23,8 @@ Byte layouts (``reference/raw-formats.md`` section 2):
   written but not trusted; a ``size`` field of 0 is accepted).
 * The reader implements that layout only: every device must be 16-bit
   (``b2AdcBits`` 2) complex1x (``b2AdcOutFmt`` 1), ``chInterleave`` 0 (or
-  absent), ``transferFmtPkt0`` 0x1, ``waveformType`` ``singleFrameChirp`` or
-  ``advancedFrameChirp``, with 4 RX; every slave's frame config, profile
+  absent), ``transferFmtPkt0`` 0x1, ``waveformType`` ``singleFrameChirp`` (or
+  ``legacyFrameChirp``, mmWave Studio's default) or ``advancedFrameChirp``, with 4 RX; every slave's frame config, profile
   (start frequency, slope, samples, sample rate, ADC start, idle, ramp end)
   and per-chirp ``startFreqVar_MHz`` must equal the master's.  Anything else is
   refused at probe time naming the device and the field.
@@ -282,7 +282,8 @@ def read_calibration(path: Path) -> Calibration:
 # --------------------------------------------------------------------------- config checks
 
 
-_WAVEFORMS = ("singleFrameChirp", "advancedFrameChirp")
+# mmWave Studio writes "legacyFrameChirp" by default for a plain frame (TI firmware treats it as singleFrameChirp)
+_WAVEFORMS = ("singleFrameChirp", "legacyFrameChirp", "advancedFrameChirp")
 _PROFILE_FIELDS = (  # (Profile attribute, rlProfileCfg_t key, SI units per JSON unit)
     ("start_freq_hz", "startFreqConst_GHz", 1e9),
     ("slope_hz_per_s", "freqSlopeConst_MHz_usec", 1e12),

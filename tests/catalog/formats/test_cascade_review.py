@@ -180,10 +180,20 @@ def test_continuous_wave_is_refused(tmp_path):
     _capture(tmp_path)
     _edit(tmp_path, lambda devs: [d["rfConfig"].update(waveformType="continuousWave") for d in devs])
     msg = (r"'cap.mmwave.json': device 0 \(master\) waveformType is 'continuousWave'; the cascade reader reads chirp "
-           r"frames only \('singleFrameChirp', 'advancedFrameChirp'\): re-record with a frame config")
+           r"frames only \('singleFrameChirp', 'legacyFrameChirp', 'advancedFrameChirp'\): re-record with a frame config")
     with pytest.raises(FormatError, match=msg):
         _read(tmp_path)
     _refused_without_writing(tmp_path, "waveformType is 'continuousWave'")
+
+
+def test_mmwave_studios_legacy_frame_chirp_is_a_plain_frame(tmp_path):
+    """mmWave Studio writes waveformType "legacyFrameChirp" by default (a verification round found it refused)."""
+    _capture(tmp_path)
+    want = _read(tmp_path)
+    _edit(tmp_path, lambda devs: [d["rfConfig"].update(waveformType="legacyFrameChirp") for d in devs])
+    got = _read(tmp_path)
+    assert got[0].n_frame == want[0].n_frame and got[0].n_tx_config == want[0].n_tx_config
+    np.testing.assert_array_equal(got[1], want[1])
 
 
 @pytest.mark.parametrize(("fmt", "kind"), [(2, "complex2x"), (0, "real")])
