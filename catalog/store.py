@@ -99,9 +99,13 @@ class IngestReport:
     skipped: list[str] = field(default_factory=list)
     data_version: str = ""
     warnings: list[str] = field(default_factory=list)  # the readers' ``*_warning`` notes, once each
+    updated: list[str] = field(default_factory=list)  # experiment attrs a re-run changed (truth, description)
 
     @property
     def message(self) -> str:
+        if not self.written and self.updated:
+            return (f"{self.experiment}: all {len(self.skipped)} cell(s) already ingested; updated the "
+                    f"{' and '.join(self.updated)} from the manifest")
         if not self.written:
             return f"{self.experiment}: nothing to do, all {len(self.skipped)} cell(s) already ingested"
         return f"{self.experiment}: ingested {len(self.written)} cell(s), {len(self.skipped)} already present"
@@ -408,9 +412,11 @@ class Store:
         new = {"truth": json.dumps(plan.truth), "description": plan.description}
         old_source = json.loads(group.attrs.get("source", "{}"))
         old_source.pop("ingested_utc", None)
-        if not report.written and old_source.get("ledger") == source["ledger"] \
-                and all(group.attrs.get(k) == v for k, v in new.items()):
+        changed = [k for k, v in new.items() if group.attrs.get(k) != v]
+        if not report.written and old_source.get("ledger") == source["ledger"] and not changed:
             return
+        if not report.written:
+            report.updated = changed
         group.attrs.update({**new, "source": json.dumps({**source, "ingested_utc": _now()}, sort_keys=True)})
 
     @contextlib.contextmanager

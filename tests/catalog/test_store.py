@@ -108,6 +108,12 @@ def test_reingest_does_nothing_and_overwrite_replaces(tmp_path, store_root):
         mp.setattr("radarflow.catalog.store.code_version", lambda: "0.0.0+gother")
         assert s.ingest(m).written == []
     assert _tree_bytes(Path(store_root) / "experiments") == before and s.open("idem").attrs["source"] == stamp
+    spec = yaml.safe_load(m.read_text())  # a manifest that only adds a description: said, and stored
+    spec["description"] = "second look"
+    m.write_text(yaml.safe_dump(spec))
+    rep = s.ingest(m)
+    assert rep.written == [] and rep.message.endswith("updated the description from the manifest")
+    assert s.open("idem").attrs["description"] == "second look"
     # changed layout -> refuse without --overwrite
     m2 = write_native_experiment(tmp_path / "e2", spec_uwb(n_slow=50, seed=9), "idem")
     with pytest.raises(StoreError, match=r"different layout \(dims slow_time \d+ -> 50\).*--overwrite"):
