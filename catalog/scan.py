@@ -56,7 +56,7 @@ import yaml
 
 from radarflow.catalog.formats.base import FormatError
 from radarflow.catalog.formats.dca1000 import PAYLOAD_BYTES, detect_header
-from radarflow.catalog.formats.muldar import CONFIG_NAME, MuldarConfig, _sweep_warning, load_config
+from radarflow.catalog.formats.muldar import CONFIG_NAME, MuldarConfig, _sweep_warning, load_config, radar_file
 from radarflow.schemas.conventions import FMCW_MODELS
 
 FILL_ME = "FILL_ME"
@@ -282,9 +282,16 @@ class _Draft:
         cfgs = []
         for f in fs:
             try:
-                cfgs.append((f, MuldarConfig(self.root / f.path, load_config(self.root / f.path))))
+                cfg = MuldarConfig(self.root / f.path, load_config(self.root / f.path))
             except FormatError as e:
                 self.notes.append(f"skipped {f.path.as_posix()}: {e}")
+                continue
+            missing = [radar_file(cfg.folder, r["idx"]).name for r in cfg.radars if not radar_file(cfg.folder, r["idx"]).is_file()]
+            if missing:
+                self.notes.append(f"skipped {f.path.as_posix()}: configs.yml activates {', '.join(missing)}, which the "
+                                  f"folder does not hold; copy the file(s) in, or draft this recording by hand")
+                continue
+            cfgs.append((f, cfg))
         keys = [[r["idx"] for r in cfg.radars] for _, cfg in cfgs]
         ref = max(keys, key=keys.count, default=None)  # max keeps the first of a tie: alphabetical order
         for (f, cfg), key in zip(cfgs, keys):

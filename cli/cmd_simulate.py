@@ -77,5 +77,10 @@ def register(app: typer.Typer) -> None:
         tmp = target.with_name(".experiment.yaml.tmp")
         tmp.write_text(text)
         tmp.replace(target)
+        skipped = [ln[len("# NOTE: "):] for ln in text.splitlines() if ln.startswith("# NOTE: skipped")]
         human = f"wrote {target}" + (f"; fill in {len(gaps)} gap(s):\n  " + "\n  ".join(gaps) if gaps else "")
-        emit({"manifest": str(target), "gaps": gaps}, json_out, human)
+        if skipped:
+            human += (f"\n{len(skipped)} file(s) or recording(s) left out of the draft (its '# NOTE: skipped' lines "
+                      f"say why and what to run):\n  " + "\n  ".join(skipped[:5])
+                      + (f"\n  ... and {len(skipped) - 5} more" if len(skipped) > 5 else ""))
+        emit({"manifest": str(target), "gaps": gaps, "skipped": skipped}, json_out, human)

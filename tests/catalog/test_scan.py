@@ -330,6 +330,27 @@ def test_muldar_recordings_with_another_radar_layout_than_most_are_the_ones_skip
     ) in text
 
 
+def test_a_muldar_recording_missing_a_radar_file_is_skipped_and_the_cli_says_so(tmp_path):
+    """Verification round: a recording whose radar_1.bin is missing was drafted without a word (ingest then failed),
+    and the skip notes were only in the YAML."""
+    from typer.testing import CliRunner
+
+    from radarflow.cli.main import app
+
+    for stamp in ("20251118_165138", "20251118_170001"):
+        _muldar(tmp_path / "adcData" / "metal" / stamp, [(0, 0, 90)] * 3)
+    (tmp_path / "adcData" / "metal" / "20251118_170001" / "radar_1.bin").unlink()
+    text, _ = draft_manifest(tmp_path)
+    assert [c["path"] for c in yaml.safe_load(text)["captures"]] == ["adcData/metal/20251118_165138"]
+    note = ("skipped adcData/metal/20251118_170001: configs.yml activates radar_1.bin, which the folder does not hold; "
+            "copy the file(s) in, or draft this recording by hand")
+    assert f"# NOTE: {note}" in text
+    r = CliRunner().invoke(app, ["manifest", "init", str(tmp_path), "--json"])
+    assert r.exit_code == 0 and json.loads(r.stdout)["skipped"] == [note]
+    r = CliRunner().invoke(app, ["manifest", "init", str(tmp_path), "--force"])
+    assert r.exit_code == 0 and "1 file(s) or recording(s) left out of the draft" in r.stdout and note in r.stdout
+
+
 def test_x4_parts_and_formats_of_one_session_get_a_note_and_another_bin_count_is_skipped(tmp_path):
     """Review: a split recording and a datafloat + baseband-iq pair became unrelated trials without a word, and a
     150-bin recording was drafted next to 180-bin ones (ingest refuses the mix)."""
