@@ -14,6 +14,7 @@ import io
 import json
 import re
 from collections.abc import Iterable
+from dataclasses import dataclass
 from datetime import datetime, timezone
 from typing import Any
 
@@ -179,8 +180,8 @@ def sweep_run_keys(loc: Location, sweep_id: str) -> list[str] | None:
     """The run keys of the sweep's latest complete run (``results/sweeps/<id>.json``); ``None`` when there is
     no such record (ad-hoc runs, a sweep still running or interrupted, a record from before 2026-12-21).
 
-    A sweep's partition keeps every run it ever wrote; after an edited spec or scene file, the runs the
-    current spec no longer makes would otherwise be pooled with its current ones.
+    A sweep's partition keeps every run it ever wrote; after an edited spec or scene file or a code change,
+    the runs of earlier specs and code versions would otherwise be pooled with its current ones.
     """
     parts = ("results", "sweeps", f"{sweep_id}.json")
     if not SWEEP_ID_RE.match(sweep_id) or not loc.exists(*parts):
@@ -190,21 +191,67 @@ def sweep_run_keys(loc: Location, sweep_id: str) -> list[str] | None:
     return list(keys) if rec.get("status") == "complete" and isinstance(keys, list) else None
 
 
+@dataclass(frozen=True)
+class LeftOut:
+    """The runs :func:`current_runs_clause` leaves out, by what changed since they were made.
+
+    ``code``: an earlier code version made them, and the sweep's latest run makes the same settings
+    (experiment, trial, variant, parameters, data version) again under new run keys; ``spec``: the same
+    code version, but settings the sweep no longer makes (an edited spec or scene file, re-ingested data);
+    ``both``: an earlier code version and settings it no longer makes.
+    """
+
+    code: int = 0
+    spec: int = 0
+    both: int = 0
+
+    @property
+    def count(self) -> int:
+        return self.code + self.spec + self.both
+
+
+# one row per left-out run: whether a current run has its code version, and whether one has its settings
+_LEFT_OUT_SQL = """
+WITH cur AS (SELECT DISTINCT experiment, trial, variant, params_json, data_version, code_version
+             FROM metrics WHERE list_contains(?, run_key)),
+old AS (SELECT DISTINCT run_key, experiment, trial, variant, params_json, data_version, code_version
+        FROM metrics WHERE true {where} AND NOT list_contains(?, run_key)),
+judged AS (
+  SELECT run_key,
+         NOT EXISTS (SELECT 1 FROM cur WHERE cur.code_version IS NOT DISTINCT FROM old.code_version) AS new_code,
+         EXISTS (SELECT 1 FROM cur WHERE cur.experiment IS NOT DISTINCT FROM old.experiment
+                 AND cur.trial IS NOT DISTINCT FROM old.trial AND cur.variant IS NOT DISTINCT FROM old.variant
+                 AND cur.params_json IS NOT DISTINCT FROM old.params_json
+                 AND cur.data_version IS NOT DISTINCT FROM old.data_version) AS still_made
+  FROM old)
+SELECT count(DISTINCT run_key) FILTER (WHERE new_code AND still_made),
+       count(DISTINCT run_key) FILTER (WHERE NOT new_code),
+       count(DISTINCT run_key) FILTER (WHERE new_code AND NOT still_made)
+FROM judged
+"""
+
+
 def current_runs_clause(con, loc: Location, sweep_id: str | None, all_runs: bool, where: str,
-                        args: list) -> tuple[str, list, int]:
+                        args: list) -> tuple[str, list, LeftOut]:
     """For a query over ``metrics WHERE true {where}`` of one sweep: the SQL that keeps only the runs of its
-    latest complete run (``" AND list_contains(?, run_key)"``), its argument, and how many runs it leaves out.
+    latest complete run (``" AND list_contains(?, run_key)"``), its argument, and the runs it leaves out.
     Nothing is added with ``all_runs``, without ``sweep_id``, or when :func:`sweep_run_keys` is ``None``."""
     keys = None if all_runs or not sweep_id else sweep_run_keys(loc, sweep_id)
     if keys is None:
-        return "", [], 0
-    left = con.execute(f"SELECT count(DISTINCT run_key) FROM metrics WHERE true {where} AND NOT list_contains(?, run_key)",
-                       [*args, keys]).fetchone()[0]
-    return " AND list_contains(?, run_key)", [keys], int(left)
+        return "", [], LeftOut()
+    code, spec, both = con.execute(_LEFT_OUT_SQL.format(where=where), [keys, *args, keys]).fetchone()
+    return " AND list_contains(?, run_key)", [keys], LeftOut(code=int(code), spec=int(spec), both=int(both))
 
 
-def left_out_note(sweep_id: str | None, left: int) -> str | None:
-    """The note ``results summary`` and ``plot cdf`` print when :func:`current_runs_clause` leaves runs out."""
-    if not left:
+_WHY = {"code": "the code version changed", "spec": "the spec, a scene file or the data changed",
+        "both": "the code version and the spec, a scene file or the data changed"}
+
+
+def left_out_note(sweep_id: str | None, left: LeftOut) -> str | None:
+    """The note ``results summary``, ``plot cdf`` and ``notebooks/results.ipynb`` print when
+    :func:`current_runs_clause` leaves runs out, saying why they are not the sweep's current runs."""
+    if not left.count:
         return None
-    return f"note: {left} earlier runs of sweep {sweep_id!r} that its spec no longer makes are left out; --all-runs includes them"
+    why = [(n, _WHY[cause]) for cause, n in (("code", left.code), ("spec", left.spec), ("both", left.both)) if n]
+    because = f" because {why[0][1]}" if len(why) == 1 else ": " + ", ".join(f"{n} because {t}" for n, t in why)
+    return f"note: {left.count} earlier runs of sweep {sweep_id!r} are left out{because}; --all-runs includes them"

@@ -88,8 +88,8 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Empirical CDF of a metric per variant (like Hydra Fig. 13d, TTW Fig. 3).
 
-        Runs of every code version are pooled unless `--code-version` picks one, and a sweep's runs that its
-        spec no longer makes are left out unless `--all-runs`, as in `results summary`.
+        Runs of every code version are pooled unless `--code-version` picks one, and a sweep's runs of earlier
+        specs, scene files or code versions are left out unless `--all-runs`, as in `results summary`.
         """
         from radarflow.catalog.store import Store
         from radarflow.flows.plots import plot_cdf

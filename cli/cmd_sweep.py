@@ -44,8 +44,8 @@ def register(app: typer.Typer) -> None:
         emit(summary, json_out, f"sweep {summary['sweep_id']}: {summary['computed']} computed, {summary['skipped']} skipped, {summary['tasks']} tasks")
         if summary.get("stale_runs") and not json_out:
             sid = summary["sweep_id"]
-            print(f"note: sweep {sid}'s results also hold {summary['stale_runs']} runs that this spec no longer makes (an "
-                  f"edited spec, scene file or code); `results summary --sweep-id {sid}` and `plot cdf --sweep-id {sid}` "
+            print(f"note: sweep {sid}'s results also hold {summary['stale_runs']} earlier runs (of an "
+                  f"edited spec or scene file, or another code version); `results summary --sweep-id {sid}` and `plot cdf --sweep-id {sid}` "
                   f"show the current runs only, add --all-runs to pool them", file=sys.stderr)
 
     @sweep_app.command("schedule")
@@ -86,6 +86,7 @@ def register(app: typer.Typer) -> None:
 
         info(f"serving sweep {spec} on {api_url} ({'cron ' + cron if cron else f'every {interval:g} s'}); Ctrl-C stops")
         serve_sweep(str(spec), store_root(store), cron=cron, interval=interval, scheduler=scheduler)
+        info("radarflow: schedule stopped; deployment paused")  # Prefect's serve returns on SIGTERM and SIGINT
 
     @server_app.command("start")
     @handle_errors

@@ -54,8 +54,8 @@ CodeVersionOpt = Annotated[
 ]
 AllRunsOpt = Annotated[
     bool,
-    typer.Option("--all-runs", help="With --sweep-id: also the runs its spec no longer makes (an edited spec or "
-                 "scene file); by default only the runs of the sweep's latest complete run."),
+    typer.Option("--all-runs", help="With --sweep-id: also the runs of earlier specs, scene files or code versions; "
+                 "by default only the runs of the sweep's latest complete run."),
 ]
 SchedulerOpt = Annotated[
     str | None,

@@ -30,6 +30,7 @@ rows.  The spec, code version and data versions are stored at
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import itertools
 import json
@@ -437,6 +438,10 @@ def local_cluster(processes: bool = True):
         quiet = "ignore:resource_tracker:UserWarning"
         if quiet not in os.environ.get("PYTHONWARNINGS", ""):
             os.environ["PYTHONWARNINGS"] = ",".join(filter(None, [os.environ.get("PYTHONWARNINGS"), quiet]))
+    # distributed.batched logs only this below ERROR: "Batched Comm Closed" and a CommClosedError traceback, at
+    # INFO, when the scheduler writes to a stream that closed in the teardown (see _cluster_logs_at_warning).
+    # It is logged from the cluster's event loop even after close() has returned, so it is set here, for good.
+    logging.getLogger("distributed.batched").setLevel(logging.WARNING)
     return LocalCluster(n_workers=2, threads_per_worker=1, processes=processes, dashboard_address=LOOPBACK_HTTP,
                         worker_dashboard_address=LOOPBACK_HTTP, silence_logs=logging.WARNING,
                         **({"env": {**_shared_api_env(), CODE_VERSION_ENV: code_version()}} if processes else {}))
@@ -449,9 +454,7 @@ def run_sweep(spec_path: str | Path, store_url: str, *, scheduler: str | None = 
     Without ``scheduler`` a LocalCluster of 2 single-threaded workers is started for this call
     (worker processes by default; ``processes=False`` keeps them in-process, cheaper for scheduled runs).
     """
-    from prefect_dask import DaskTaskRunner
-
-    from radarflow.flows.engine import check_scheduler, sweep_flow
+    from radarflow.flows.engine import check_scheduler
     from radarflow.flows.reaper import watch_children
 
     spec = load_spec(spec_path)
@@ -464,15 +467,13 @@ def run_sweep(spec_path: str | Path, store_url: str, *, scheduler: str | None = 
     if scheduler is not None:
         check_scheduler(scheduler)
     watch_children()  # a `kill -9` of this process must not leave the ephemeral Prefect server running
-    cluster = None
-    if scheduler is None:
+    if scheduler is not None:
+        return _sweep_flow_on(scheduler, spec_path, store_url, resume, progress)
+    with _cluster_logs_at_warning():
         cluster = local_cluster(processes)
-        scheduler = cluster.scheduler_address
-    try:
-        f = sweep_flow.with_options(task_runner=DaskTaskRunner(address=scheduler))
-        return f(str(Path(spec_path).resolve()), store_url, resume, progress)
-    finally:
-        if cluster is not None:
+        try:
+            return _sweep_flow_on(cluster.scheduler_address, spec_path, store_url, resume, progress)
+        finally:
             # the flow has returned and every result is written; a worker still winding down (its Prefect or
             # numba threads) past the nanny's 4 s is killed, and that is harmless, so its WARNING is not
             # shown to the user (errors still are)
@@ -483,3 +484,34 @@ def run_sweep(spec_path: str | Path, store_url: str, *, scheduler: str | None = 
                 cluster.close()
             finally:
                 nanny.setLevel(level)
+
+
+def _sweep_flow_on(scheduler: str, spec_path: str | Path, store_url: str, resume: bool, progress: bool) -> dict:
+    from prefect_dask import DaskTaskRunner
+
+    from radarflow.flows.engine import sweep_flow
+
+    f = sweep_flow.with_options(task_runner=DaskTaskRunner(address=scheduler))
+    return f(str(Path(spec_path).resolve()), store_url, resume, progress)
+
+
+@contextlib.contextmanager
+def _cluster_logs_at_warning():
+    """The sweep's own cluster logs warnings and errors only, whoever configured logging, until it is closed.
+
+    ``LocalCluster(silence_logs=WARNING)`` only raises the level of the handlers that distributed puts on its
+    ``distributed`` logger, and it puts none there when the root logger already has one.  That is the case
+    in the flow runs that ``sweep schedule`` serves (Prefect configures logging first): each scheduled run
+    then logged some 50 INFO lines of the cluster starting and stopping, in many runs ending in a
+    ``Batched Comm Closed ... CommClosedError`` traceback (outside review, 2026-12-22).  That traceback is an
+    INFO record of a race inside distributed's own teardown (the scheduler still writes to a stream that a
+    closing worker or the closed cluster has shut), after every result is written and after Prefect's task
+    runner has closed the flow's client, so closing the client first does not avoid it; it is harmless.
+    """
+    logger = logging.getLogger("distributed")
+    level = logger.level
+    logger.setLevel(max(logger.getEffectiveLevel(), logging.WARNING))
+    try:
+        yield
+    finally:
+        logger.setLevel(level)

@@ -159,9 +159,44 @@ def test_sweep_runs_on_dask_and_resumes(uwb_store, tmp_path, monkeypatch):
 
     now, note = n_rows()
     everything, _ = n_rows("--all-runs")
-    assert (now, everything) == (4, 16) and "12 earlier runs" in note  # chamfer: one row per run
+    assert (now, everything) == (4, 16)  # chamfer: one row per run
+    assert "note: 12 earlier runs of sweep 's1' are left out because the spec, a scene file or the data changed" in note
     loc = Location.parse(uwb_store)
-    assert rs.current_runs_clause(rs.connect(loc), loc, "s1", False, " AND sweep_id = ?", ["s1"])[2] == 12
+    left = rs.current_runs_clause(rs.connect(loc), loc, "s1", False, " AND sweep_id = ?", ["s1"])[2]
+    assert left == rs.LeftOut(spec=12)
+
+
+def _metrics_row(loc, key, params, code, sweep="why"):
+    row = {"experiment": "e", "trial": "t0", "algorithm": "mpl", "variant": "mpl", "metric": "chamfer", "value": 0.1,
+           "unit": "m", "run_key": key, "sweep_id": sweep, "params_json": json.dumps(params), "code_version": code,
+           "data_version": "d"}
+    rs.write_part(loc, "metrics", [row], sweep_id=sweep, algorithm="mpl", run_key=key)
+
+
+@pytest.mark.parametrize("old, why", [
+    ([("a", "v1")], "are left out because the code version changed;"),
+    ([("c", "v2")], "are left out because the spec, a scene file or the data changed;"),
+    ([("c", "v1")], "are left out because the code version and the spec, a scene file or the data changed;"),
+    ([("a", "v1"), ("c", "v2"), ("c", "v1"), ("b", "v1")],
+     "are left out: 2 because the code version changed, 1 because the spec, a scene file or the data changed, "
+     "1 because the code version and the spec, a scene file or the data changed;"),
+])
+def test_the_left_out_note_says_whether_the_spec_or_the_code_changed(tmp_path, old, why):
+    """The note said "runs that its spec no longer makes" for runs of an unchanged spec made by an earlier
+    code version (outside review): the rows' code versions and settings tell the two apart."""
+    loc = Location.parse(str(tmp_path / "store"))
+    current = ["1" * 16, "2" * 16]
+    for key, x in zip(current, "ab"):
+        _metrics_row(loc, key, {"x": x}, "v2")
+    for i, (x, code) in enumerate(old):
+        _metrics_row(loc, f"{i + 3}" * 16, {"x": x}, code)
+    _metrics_row(loc, "9" * 16, {"x": "z"}, "v0", sweep="other")  # another sweep's run is not counted
+    loc.write_json({"status": "complete", "run_keys": current}, "results", "sweeps", "why.json")
+    clause, args, left = rs.current_runs_clause(rs.connect(loc), loc, "why", False, " AND sweep_id = ?", ["why"])
+    assert left.count == len(old) and args == [current]
+    assert rs.left_out_note("why", left) == f"note: {len(old)} earlier runs of sweep 'why' {why} --all-runs includes them"
+    assert rs.current_runs_clause(rs.connect(loc), loc, "why", True, " AND sweep_id = ?", ["why"])[2] == rs.LeftOut()
+    assert rs.left_out_note("why", rs.LeftOut()) is None
 
 
 def test_sigkilled_sweep_rerun_matches_uninterrupted(uwb_store, tmp_path):
@@ -258,6 +293,11 @@ def test_scheduled_sweep_on_real_prefect_server(uwb_store, tmp_path):
         completed = _wait_completed_run(api, env, 300)
         assert completed, "no scheduled flow run completed"
         assert (Path(uwb_store) / "results" / "sweeps" / "nightly.json").exists()
+        os.killpg(serve.pid, signal.SIGTERM)
+        _, err = serve.communicate(timeout=60)
+        # the scheduled run's cluster logged some 50 INFO lines a run, often ending in a CommClosedError traceback
+        assert "distributed." not in err.decode() and "Traceback" not in err.decode(), err.decode()[-3000:]
+        assert err.decode().strip().endswith("radarflow: schedule stopped; deployment paused"), err.decode()[-500:]
     finally:
         for proc in (serve, server):
             if proc is not None and proc.poll() is None:
