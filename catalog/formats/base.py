@@ -137,3 +137,41 @@ def capture_radar(capture: Any, radars: Any) -> tuple[int, str]:
         raise FormatError(f"capture {capture.path!r}: radar {capture.radar!r} is not in the manifest ({names})")
     index = names.index(capture.radar)
     return index, radars[index].model
+
+
+def _byte_entropy(b: np.ndarray) -> float:
+    p = np.bincount(b, minlength=256) / max(len(b), 1)
+    p = p[p > 0]
+    return float(-(p * np.log2(p)).sum())
+
+
+def byte_order_note(samples: np.ndarray, source: str) -> str | None:
+    """A warning when little-endian int16 ADC ``samples`` look like big-endian data read the wrong way round.
+
+    Raw ADC words of a real capture (noise plus echoes, well below full scale) keep their high byte
+    within a few values of 0x00 / 0xFF, so its entropy is low (about 7 bits at 8 000 counts rms, 1-3
+    bits at 100) while the low byte is near uniform (8 bits).  Read with the wrong byte order the two
+    swap: the high byte becomes near uniform and the swapped words look like ADC data.  The test needs
+    both (high byte >= 7.5 bits read as is, <= 6.5 bits swapped), so clipped data (high bytes 0x7F /
+    0x80) and genuinely loud data do not trigger it.  A warning, not a refusal: nothing in the files
+    records the byte order.
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> adc = np.round(rng.normal(0, 300, 4096)).astype("<i2")
+    >>> byte_order_note(adc, "cap.bin") is None
+    True
+    >>> byte_order_note(adc.byteswap(), "cap.bin")[:52]
+    'cap.bin: the int16 samples look big-endian (their hi'
+    """
+    s = np.ascontiguousarray(samples, dtype="<i2").reshape(-1)
+    if s.size < 1024:
+        return None
+    as_read = _byte_entropy(s.view(np.uint8)[1::2])  # the high byte of each little-endian word
+    swapped = _byte_entropy(s.view(np.uint8)[0::2])  # what the high byte would be, the other way round
+    if as_read >= 7.5 and swapped <= 6.5:
+        return (f"{source}: the int16 samples look big-endian (their high bytes are near uniform, {as_read:.1f} bits, "
+                f"their low bytes are not, {swapped:.1f} bits); TI captures are little-endian: if the file was "
+                f"converted or written by other tools, byte-swap every 2-byte word")
+    return None

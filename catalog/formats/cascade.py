@@ -89,7 +89,14 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 
 from radarflow.catalog.formats import register
-from radarflow.catalog.formats.base import ChirpParams, FmcwPart, FormatError, capture_options, capture_radar
+from radarflow.catalog.formats.base import (
+    ChirpParams,
+    FmcwPart,
+    FormatError,
+    byte_order_note,
+    capture_options,
+    capture_radar,
+)
 from radarflow.catalog.formats.dca1000 import _profile, start_freqs
 from radarflow.catalog.formats.ti_json import (
     Chirp,
@@ -491,6 +498,10 @@ class CascadeReader:
                 f"is {fr.n_frames}, so the recording stopped early; the {n_rec} recorded frames are read"
                 + (" (the first is skipped, skip_first_frame)" if skip else "")
             )
+        first = chunks[0].data[0]
+        byte_order = byte_order_note(np.fromfile(first, "<i2", count=(1 << 16) // 2), first.name)
+        if byte_order:
+            notes["byte_order_warning"] = byte_order
         weights = np.zeros((n_txc, 12), np.complex64)
         beams = self._beams(fr, tx_sets, mmwave, beamforming)
         if beams is not None:

@@ -57,7 +57,14 @@ from typing import Any, ClassVar
 import numpy as np
 
 from radarflow.catalog.formats import register
-from radarflow.catalog.formats.base import ChirpParams, FmcwPart, FormatError, capture_options, capture_radar
+from radarflow.catalog.formats.base import (
+    ChirpParams,
+    FmcwPart,
+    FormatError,
+    byte_order_note,
+    capture_options,
+    capture_radar,
+)
 from radarflow.catalog.formats.ti_json import (
     Chirp,
     DeviceConfig,
@@ -676,6 +683,9 @@ class Dca1000Reader:
                 f"capture {_name(files)!r}: {dropped} packet(s) of {PAYLOAD_BYTES} B were lost and zero-filled; "
                 f"{int((~valid).sum())} of {n_frame} frames touch them and are marked frame_valid false"
             )
+        byte_order = byte_order_note(stream.read(0, min(stream.size, 1 << 16) // 2 * 2), _name(files))
+        if byte_order:
+            notes["byte_order_warning"] = byte_order
         device_note = _device_warning(setup, self.model)
         if device_note:
             notes["device_warning"] = device_note

@@ -238,3 +238,13 @@ def test_beam_angles_on_a_tdm_capture_are_refused(tmp_path):
     with pytest.raises(FormatError, match=msg):
         _read(tmp_path, beam_azimuth_deg=[0.0, 10.0, 20.0])
     _refused_without_writing(tmp_path, "option beam_azimuth_deg is", beam_azimuth_deg=[0.0, 10.0, 20.0])
+
+
+def test_a_big_endian_data_file_gets_a_warning(tmp_path):
+    """Verification round: a byte-swapped data file read as garbage without a word."""
+    _capture(tmp_path)
+    assert "byte_order_warning" not in _read(tmp_path)[0].extra_attrs
+    f = tmp_path / "cap" / "master_0000_data.bin"
+    f.write_bytes(np.fromfile(f, "<i2").byteswap().tobytes())
+    note = _read(tmp_path)[0].extra_attrs["byte_order_warning"]
+    assert note.startswith("master_0000_data.bin: the int16 samples look big-endian") and "byte-swap" in note

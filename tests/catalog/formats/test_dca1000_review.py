@@ -276,3 +276,11 @@ def test_a_three_rx_capture_stores_the_enabled_elements(tmp_path):
     ds = store.open("rev")
     np.testing.assert_array_equal(ds["rx_pos"].values[0], element_table("ti-awr1843boost").rx_pos[[0, 1, 3]])
     assert ds.sizes["rx"] == 3
+
+
+def test_a_big_endian_capture_gets_a_warning(tmp_path):
+    _capture(tmp_path)
+    assert "byte_order_warning" not in _read(tmp_path)[0].extra_attrs
+    f = tmp_path / "cap_Raw_0.bin"
+    f.write_bytes(np.fromfile(f, "<i2").byteswap().tobytes())
+    assert "look big-endian" in _read(tmp_path)[0].extra_attrs["byte_order_warning"]
