@@ -105,7 +105,7 @@ class IngestReport:
     def message(self) -> str:
         if not self.written and self.updated:
             return (f"{self.experiment}: all {len(self.skipped)} cell(s) already ingested; updated the "
-                    f"{' and '.join(self.updated)} from the manifest")
+                    f"{' and '.join(self.updated)}")
         if not self.written:
             return f"{self.experiment}: nothing to do, all {len(self.skipped)} cell(s) already ingested"
         return f"{self.experiment}: ingested {len(self.written)} cell(s), {len(self.skipped)} already present"

@@ -112,7 +112,7 @@ def test_reingest_does_nothing_and_overwrite_replaces(tmp_path, store_root):
     spec["description"] = "second look"
     m.write_text(yaml.safe_dump(spec))
     rep = s.ingest(m)
-    assert rep.written == [] and rep.message.endswith("updated the description from the manifest")
+    assert rep.written == [] and rep.message.endswith("updated the description")
     assert s.open("idem").attrs["description"] == "second look"
     # changed layout -> refuse without --overwrite
     m2 = write_native_experiment(tmp_path / "e2", spec_uwb(n_slow=50, seed=9), "idem")
