@@ -243,6 +243,32 @@ def current_runs_clause(con, loc: Location, sweep_id: str | None, all_runs: bool
     return " AND list_contains(?, run_key)", [keys], LeftOut(code=int(code), spec=int(spec), both=int(both))
 
 
+def current_runs(con, loc: Location, sweep_id: str | None, all_runs: bool, where: str, args: list,
+                 note=None) -> tuple[str, list]:
+    """The SQL (appended to ``WHERE true {where}``) and its arguments that keep each sweep's current runs.
+
+    ``sweep_id`` given: that sweep's latest complete run (:func:`current_runs_clause`).  ``None``: every
+    sweep the rows hold, each with its own latest complete run's runs, and every run of a sweep without a
+    record (ad-hoc runs), so ``results summary``, ``plot cdf`` and the notebook count the same rows with or
+    without ``--sweep-id``.  ``note`` is called with each :func:`left_out_note`; ``all_runs`` keeps every run.
+    """
+    if all_runs:
+        return "", []
+    sweeps = [(sweep_id,)] if sweep_id else con.execute(
+        "SELECT DISTINCT sweep_id FROM metrics WHERE true" + where + " ORDER BY 1", args).fetchall()
+    parts, part_args, narrowed = [], [], False
+    for (sweep,) in sweeps:
+        current, current_args, left = current_runs_clause(con, loc, sweep, False, where + " AND sweep_id = ?", [*args, sweep])
+        if note is not None and (text := left_out_note(sweep, left)) is not None:
+            note(text)
+        parts.append("(sweep_id = ?" + current + ")")
+        part_args += [sweep, *current_args]
+        narrowed = narrowed or bool(current)
+    if not narrowed:  # no sweep here has a record of its latest run: every row counts
+        return "", []
+    return " AND (" + " OR ".join(parts) + ")", part_args
+
+
 _WHY = {"code": "the code version changed", "spec": "the spec, a scene file or the data changed",
         "both": "the code version and the spec, a scene file or the data changed"}
 

@@ -123,7 +123,8 @@ def register(app: typer.Typer) -> None:
 
         Runs of every code version are pooled unless `--code-version` picks one (a rerun after a code
         change adds rows under new run keys). With `--sweep-id`, only the runs of the sweep's latest
-        complete run count (a note says how many are left out); `--all-runs` pools them all.
+        complete run count, and without it each sweep's (a note says how many are left out); `--all-runs`
+        pools them all.
         """
         from radarflow.catalog import results as rs
         from radarflow.catalog.storage import Location
@@ -138,9 +139,7 @@ def register(app: typer.Typer) -> None:
             if val:
                 where += f" AND {col} = ?"
                 args.append(val)
-        current, current_args, left = rs.current_runs_clause(con, loc, sweep_id, all_runs, where, args)
-        if (note := rs.left_out_note(sweep_id, left)) is not None:
-            info(note)
+        current, current_args = rs.current_runs(con, loc, sweep_id, all_runs, where, args, note=info)
         where, args = where + current, args + current_args
         cur = con.execute(SUMMARY_SQL.format(where=where, extra_cols=", params_json" if by_params else ""), args)
         cols, rows = [d[0] for d in cur.description], cur.fetchall()

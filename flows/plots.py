@@ -352,9 +352,7 @@ def plot_cdf(store: Store, algorithm: str, out: Path, *, metric: str | None = No
             where += f" AND {col} = ?"
             args.append(val)
             chosen.append(f"{col} {val!r}")
-    current, current_args, left = rs.current_runs_clause(con, store.loc, sweep_id, all_runs, where, args)
-    if note is not None and (text := rs.left_out_note(sweep_id, left)) is not None:
-        note(text)
+    current, current_args = rs.current_runs(con, store.loc, sweep_id, all_runs, where, args, note=note)
     sql = "SELECT variant, value, unit FROM metrics WHERE true" + where
     rows = con.execute(sql + current, args + current_args).fetchall()
     if not rows:

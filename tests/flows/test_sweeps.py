@@ -152,8 +152,8 @@ def test_sweep_runs_on_dask_and_resumes(uwb_store, tmp_path, monkeypatch):
 
     from radarflow.cli.main import app
 
-    def n_rows(*extra):
-        r = CliRunner().invoke(app, ["results", "summary", "--sweep-id", "s1", "--store", uwb_store, "--json", *extra])
+    def n_rows(*extra, sweep=("--sweep-id", "s1")):
+        r = CliRunner().invoke(app, ["results", "summary", *sweep, "--store", uwb_store, "--json", *extra])
         assert r.exit_code == 0, r.output
         return sum(row["n"] + row["undefined"] for row in json.loads(r.stdout) if row["metric"] == "chamfer"), r.stderr
 
@@ -161,6 +161,7 @@ def test_sweep_runs_on_dask_and_resumes(uwb_store, tmp_path, monkeypatch):
     everything, _ = n_rows("--all-runs")
     assert (now, everything) == (4, 16)  # chamfer: one row per run
     assert "note: 12 earlier runs of sweep 's1' are left out because the spec, a scene file or the data changed" in note
+    assert n_rows(sweep=()) == (now, note)  # without --sweep-id each sweep counts its current runs, as the notebook does
     loc = Location.parse(uwb_store)
     left = rs.current_runs_clause(rs.connect(loc), loc, "s1", False, " AND sweep_id = ?", ["s1"])[2]
     assert left == rs.LeftOut(spec=12)
