@@ -286,7 +286,8 @@ class _Draft:
             except FormatError as e:
                 self.notes.append(f"skipped {f.path.as_posix()}: {e}")
                 continue
-            missing = [radar_file(cfg.folder, r["idx"]).name for r in cfg.radars if not radar_file(cfg.folder, r["idx"]).is_file()]
+            files = [radar_file(cfg.folder, r["idx"]) for r in cfg.radars]
+            missing = [p.name for p in files if not p.is_file()]
             if missing:
                 self.notes.append(f"skipped {f.path.as_posix()}: configs.yml activates {', '.join(missing)}, which the "
                                   f"folder does not hold; copy the file(s) in, or draft this recording by hand")
